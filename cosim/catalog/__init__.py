@@ -1,0 +1,1 @@
+"""Motor catalog: datasheet data with units and sources, loaded into SI."""

@@ -1,0 +1,12 @@
+"""The one source of truth for the equations: plain functions on numpy arrays, SI units only.
+
+Modules
+-------
+frames      rotations, quaternions, 3-2-1 Euler angles (Eq 6) and the naming convention
+params      frozen parameter dataclasses with units
+spacecraft  body + gimbaled nozzle + reaction wheels, full nonlinear two-body dynamics (Eq 1-2, 7-9)
+gimbal_motor  DC motor with gearbox (Eq 3-5)
+controller  voltage state feedback u = -KX (Eq 11) and the reaction-wheel law (Eq 12)
+linear      the paper's linear model (Eq 10) and a numerical linearization of the nonlinear one
+invariants  angular momentum and kinetic energy, for conservation checks
+"""

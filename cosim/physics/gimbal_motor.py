@@ -1,0 +1,53 @@
+"""DC motor with gearbox driving the gimbal (paper Eq 3-5).
+
+Eq 3:  tau_em = k2 (V - k1 omega_em) - J_em omega_em_dot - c_f omega_em
+Eq 4:  k1 = V_max / omega_max,  k2 = tau_stall / V_max
+Eq 5:  M_ox = N_g tau_em,  omega_em = N_g beta_dot
+
+The rotor-inertia term of Eq 3 needs beta_ddot, which a speed-in/torque-out motor model does not
+have; it is carried by the spacecraft as the reflected inertia J_drive = J_em N_g^2 on the beta
+axis (``reflected_inertia``), exactly as the paper's B_M does. The functions here therefore give
+the drive torque without the inertia term. Sign: positive voltage drives beta positive.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from cosim.physics.params import MotorParams
+
+
+class DriveOutputs(NamedTuple):
+    """Motor and gearbox quantities for one operating point (SI)."""
+
+    V: float          # [V] applied terminal voltage, within +-V_max
+    omega_em: float   # [rad/s] motor speed N_g beta_dot (Eq 5)
+    tau_m: float      # [N.m] electromagnetic torque k2 (V - k1 omega_em)
+    tau_em: float     # [N.m] motor torque into the gearbox, tau_m - c_f omega_em (Eq 3 less J_em term)
+    current: float    # [A] armature current tau_m / k_t (nan without a stall current)
+    M_ox: float       # [N.m] torque on the gimbal axis, N_g tau_em (Eq 5)
+
+
+def applied_voltage(V_command: float, V_max: float) -> float:
+    """Terminal voltage [V]: the command limited to +-V_max."""
+    return min(V_max, max(-V_max, V_command))
+
+
+def drive(V_command: float, beta_dot: float, motor: MotorParams, N_g: float) -> DriveOutputs:
+    """Motor and gearbox response to a voltage command [V] at gimbal rate beta_dot [rad/s]."""
+    V = applied_voltage(V_command, motor.V_max)
+    omega_em = N_g * beta_dot
+    tau_m = motor.k2 * (V - motor.k1 * omega_em)
+    tau_em = tau_m - (motor.c_f or 0.0) * omega_em
+    current = tau_m / motor.k_t if motor.k_t else float("nan")
+    return DriveOutputs(V, omega_em, tau_m, tau_em, current, N_g * tau_em)
+
+
+def reflected_inertia(motor: MotorParams, N_g: float) -> float:
+    """Rotor inertia seen on the gimbal axis, J_em N_g^2 [kg.m2] (0 when unknown)."""
+    return (motor.J_rotor or 0.0) * N_g ** 2
+
+
+def torque_speed_line(V: float, omega_em: float, motor: MotorParams) -> float:
+    """Steady-state motor torque [N.m] at voltage V [V] and speed omega_em [rad/s] (Fig 4)."""
+    return motor.k2 * (V - motor.k1 * omega_em) - (motor.c_f or 0.0) * omega_em

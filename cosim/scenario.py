@@ -1,0 +1,77 @@
+"""The paper's Section 4 scenario and its readings (how the 12.64 N.m disturbance is applied)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from cosim.catalog.load import load_motor
+from cosim.physics.params import ControllerParams, Scenario, SpacecraftParams
+from cosim.physics.spacecraft import offset_disturbance
+
+PAPER_MOTOR = "FAULHABER_3890_CR"
+DISTURBANCE_TORQUE = 12.64   # [N.m] paper Section 4: 4 cm thrust misalignment at 316 N
+MISALIGNMENT = 0.04          # [m]
+READINGS = ("couple-x", "couple-y", "offset-x", "offset-y", "thrust-offset-x", "thrust-offset-y")
+
+
+def disturbance_geometry(reading: str, sc: SpacecraftParams) -> SpacecraftParams:
+    """The spacecraft with the paper's disturbance applied as ``reading``.
+
+    couple-x / couple-y: a pure couple of +12.64 N.m on body x / y (what Eq 10's D assumes).
+    offset-x / offset-y: body C.M. offset x_s / y_s (Eq 8) putting the thrust line 4 cm from the
+      system C.M.: x_s = 0.04 m_total / m_s, so Eq 9 gives tau_dy = -12.64 / tau_dx = +12.64 N.m.
+    thrust-offset-x / -y: the thrust point 4 cm off the nozzle C.M. along nozzle x / y, giving
+      -12.64 N.m about y / +12.64 N.m about x, the latter also loading the gimbal axis.
+    """
+    offset = MISALIGNMENT * sc.m_total / sc.m_s
+    variants = {
+        "couple-x": dict(tau_couple_B=(DISTURBANCE_TORQUE, 0.0, 0.0)),
+        "couple-y": dict(tau_couple_B=(0.0, DISTURBANCE_TORQUE, 0.0)),
+        "offset-x": dict(x_s=offset),
+        "offset-y": dict(y_s=offset),
+        "thrust-offset-x": dict(rho_nT=(MISALIGNMENT, 0.0, 0.0)),
+        "thrust-offset-y": dict(rho_nT=(0.0, MISALIGNMENT, 0.0)),
+    }
+    if reading not in variants:
+        raise ValueError(f"unknown disturbance reading {reading!r}; choose one of {', '.join(READINGS)}")
+    return replace(sc, **variants[reading])
+
+
+def paper_scenario(reading: str = "couple-x") -> Scenario:
+    """Section 4: T_b = 50 s, spin 6 rad/s, N_g = 10, FAULHABER 3890 CR, tau_Rm = 0.2 N.m, the paper's K.
+
+    The thrust is F_T = (m_s + m_n) dv_d / T_b = 316 N. Eq 12 uses the true (Eq 9) disturbance.
+    """
+    base = SpacecraftParams()
+    T_b, delta_v_d = 50.0, 100.0
+    sc = disturbance_geometry(reading, replace(base, F_T=base.m_total * delta_v_d / T_b))
+    spin = 6.0
+    ctrl = ControllerParams(spin=spin, tau_d=offset_disturbance(sc), V_max=18.0)
+    scenario = Scenario(spacecraft=sc, motor=load_motor(PAPER_MOTOR), N_g=10.0, controller=ctrl,
+                        T_b=T_b, delta_v_d=delta_v_d)
+    return scenario
+
+
+def reading_description(scenario: Scenario, reading: str) -> dict:
+    """Every assumption behind a run, for the ``reading`` field of ``tvc-cosim paper --json``."""
+    sc, ctrl, motor = scenario.spacecraft, scenario.controller, scenario.motor
+    return {
+        "disturbance": reading,
+        "disturbance_note": disturbance_geometry.__doc__.split("\n\n")[1].strip().replace("\n", " "),
+        "tau_couple_B_Nm": list(sc.tau_couple_B), "x_s_m": sc.x_s, "y_s_m": sc.y_s,
+        "rho_nT_m": list(sc.rho_nT),
+        "reduced_mass_M_kg": sc.M,
+        "nozzle_mass_kg": sc.m_n, "body_mass_kg": sc.m_s,
+        "body_inertia_kgm2": [sc.I_s2, sc.I_s2, sc.I_s1], "nozzle_inertia_kgm2": [sc.I_n2, sc.I_n2, sc.I_n1],
+        "z_s_m": sc.z_s, "z_n_m": sc.z_n, "thrust_N": sc.F_T, "burn_time_s": scenario.T_b,
+        "initial_state": "phi = theta = psi = 0, omega = [0, 0, 6] rad/s, beta = beta_dot = 0, h = 0",
+        "motor": motor.name, "gear_ratio": scenario.N_g,
+        "c_f_Nms_per_rad": motor.c_f, "rotor_inertia_kgm2": motor.J_rotor,
+        "K": list(ctrl.K), "gamma": ctrl.gamma, "tau_Rm_Nm": ctrl.tau_Rm, "V_limit_V": ctrl.V_max,
+        "rw_law_disturbance_Nm": list(ctrl.tau_d),
+        "rw_law_disturbance_source": "true disturbance (configured couple + Eq 9 + thrust-point offset)",
+        "current": "I = k2 (V - k1 omega_em) / k_t, k_t = stall torque / stall current",
+        "tau_em": "k2 (V - k1 omega_em) - c_f omega_em (rotor inertia carried on the beta axis)",
+        "beta_ddot_m": "Table 2's 'u_m (rad/s^2)' read as max |beta_ddot|",
+        "thrust": "constant over the burn; the run ends at T_b",
+    }
