@@ -1,0 +1,76 @@
+import pytest
+
+from cosim.catalog.load import CatalogError, load_catalog, load_motor
+
+
+def test_table1_loads_into_si():
+    catalog = load_catalog()
+    assert len(catalog) == 6
+    motor = load_motor("FAULHABER_3890_CR")
+    assert motor.V_max == 18.0 and motor.tau_stall == 2.65 and motor.omega_max == 540.0
+    assert motor.J_rotor == pytest.approx(164e-7)          # 164 g.cm2
+    assert motor.c_f == pytest.approx(0.010 / 540)          # 10 mN.m at 540 rad/s
+    assert motor.k_t == pytest.approx(2.65 / 79)
+
+
+def test_motor_constants_eq4_and_torque_speed_line():
+    from cosim.physics.gimbal_motor import drive, torque_speed_line
+    motor = load_motor("FAULHABER_3890_CR")
+    assert motor.k1 == pytest.approx(18 / 540) and motor.k2 == pytest.approx(2.65 / 18)
+    # the line passes through stall torque at zero speed and zero electromagnetic torque at no-load speed
+    assert torque_speed_line(motor.V_max, 0.0, motor) == pytest.approx(motor.tau_stall)
+    at_no_load = drive(motor.V_max, motor.omega_max / 10.0, motor, N_g=10.0)
+    assert at_no_load.tau_m == pytest.approx(0.0, abs=1e-12)
+    assert at_no_load.tau_em == pytest.approx(-motor.c_f * motor.omega_max)
+    stall = drive(100.0, 0.0, motor, N_g=10.0)          # command beyond the limit is clipped
+    assert stall.V == 18.0 and stall.current == pytest.approx(79.0) and stall.M_ox == pytest.approx(26.5)
+
+
+def write(tmp_path, text):
+    path = tmp_path / "motors.toml"
+    path.write_text(text)
+    return path
+
+
+def test_missing_and_non_positive_values_name_motor_and_field(tmp_path):
+    path = write(tmp_path, """
+[good]
+mass_kg = 1
+stall_torque_Nm = 1
+no_load_speed_rad_s = 100
+voltage_V = 12
+
+[bad_one]
+mass_kg = 1
+stall_torque_Nm = -2
+voltage_V = 12
+stall_current_A = 0
+""")
+    with pytest.raises(CatalogError) as err:
+        load_catalog(path)
+    message = str(err.value)
+    assert "'bad_one': missing no_load_speed_rad_s" in message
+    assert "'bad_one': stall_torque_Nm = -2 must be positive" in message
+    assert "'bad_one': stall_current_A = 0 must be positive" in message
+    assert "good" not in message.replace(str(path), "")
+
+
+def test_misspelled_field_and_text_value_are_errors(tmp_path):
+    path = write(tmp_path, """
+[m]
+mass_kg = 1
+stall_torque_Nm = "lots"
+no_load_speed_rad_s = 100
+voltage_V = 12
+stall_curent_A = 3
+""")
+    with pytest.raises(CatalogError, match="unknown field stall_curent_A") as err:
+        load_catalog(path)
+    assert "stall_torque_Nm = 'lots' is not a number" in str(err.value)
+
+
+def test_missing_file_and_unknown_motor(tmp_path):
+    with pytest.raises(CatalogError, match="not found"):
+        load_catalog(tmp_path / "nope.toml")
+    with pytest.raises(CatalogError, match="no motor 'X'"):
+        load_motor("X")

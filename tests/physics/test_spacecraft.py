@@ -1,0 +1,110 @@
+"""Conservation laws and a closed-form case of the nonlinear two-body dynamics."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from cosim.physics import spacecraft
+from cosim.physics.invariants import angular_momentum_N, kinetic_energy
+from cosim.physics.params import InitialState, SpacecraftParams
+
+#: asymmetric geometry with every offset switched on, thrust off, drive inertia on
+FREE = SpacecraftParams(F_T=0.0, x_s=0.03, y_s=-0.05, rho_nT=(0.02, 0.01, 0.0), J_drive=0.0164)
+
+
+def internal_torques(t):
+    """Gimbal torque and wheel torques on the body [N.m], smooth in t."""
+    return 3.0 * math.sin(2.1 * t), 0.2 * math.cos(1.3 * t), -0.15 * math.sin(0.7 * t + 0.4)
+
+
+def free_motion(p, t_end=10.0):
+    """Integrate with internal torques only; the last state is the work done by them [J]."""
+    def rhs(t, x):
+        M_ox, tau_rx, tau_ry = internal_torques(t)
+        dx = spacecraft.spacecraft_rhs(t, x[:-1], M_ox, tau_rx, tau_ry, p)
+        power = M_ox * x[8] + tau_rx * x[4] + tau_ry * x[5]
+        return np.append(dx, power)
+
+    init = InitialState(phi=0.1, theta=-0.2, psi=0.3, omega_BN_B=(0.4, -0.3, 6.0), beta=0.2,
+                        beta_dot=-0.5, h_rw=(0.5, -1.0))
+    x0 = np.append(spacecraft.initial_state(init), 0.0)
+    sol = solve_ivp(rhs, (0, t_end), x0, method="DOP853", rtol=1e-12, atol=1e-12, dense_output=True)
+    assert sol.success, sol.message
+    return sol
+
+
+def test_total_angular_momentum_conserved_with_internal_torques():
+    sol = free_motion(FREE)
+    H0 = angular_momentum_N(sol.y[:-1, 0], FREE)
+    drift = max(np.linalg.norm(angular_momentum_N(x[:-1], FREE) - H0) for x in sol.y.T)
+    assert drift / np.linalg.norm(H0) < 1e-9
+
+
+def test_kinetic_energy_changes_by_the_work_of_internal_torques():
+    sol = free_motion(FREE)
+    T0 = kinetic_energy(sol.y[:-1, 0], FREE)
+    errors = [kinetic_energy(x[:-1], FREE) - T0 - x[-1] for x in sol.y.T]
+    assert max(abs(e) for e in errors) / T0 < 1e-9
+    # the work is not trivially zero: the check could fail
+    assert max(abs(x[-1]) for x in sol.y.T) > 1e-3 * T0
+
+
+def test_thrust_torque_breaks_momentum_conservation():
+    """Sanity check of the test above: with thrust on, momentum about the C.M. is not conserved."""
+    p = replace(FREE, F_T=316.0)
+    sol = free_motion(p, t_end=2.0)
+    H0 = angular_momentum_N(sol.y[:-1, 0], p)
+    assert np.linalg.norm(angular_momentum_N(sol.y[:-1, -1], p) - H0) / np.linalg.norm(H0) > 1e-3
+
+
+def test_torque_free_axisymmetric_nutation_rate():
+    """With the gimbal locked (huge drive inertia) the two bodies spin as one axisymmetric rigid
+    body: the transverse rate rotates in the body frame at lambda = (I_1 - I_2) spin / I_2 (Eq 10)."""
+    p = SpacecraftParams(F_T=0.0, J_drive=1e12)
+    spin = 6.0
+    I_1 = p.I_s1 + p.I_n1
+    I_2 = p.I_s2 + p.I_n2 + p.M * (p.z_s + p.z_n) ** 2
+    lam = (I_1 - I_2) * spin / I_2
+    x0 = spacecraft.initial_state(InitialState(omega_BN_B=(0.01, 0.0, spin)))
+    t = np.linspace(0, 5, 501)
+    sol = solve_ivp(lambda t, x: spacecraft.spacecraft_rhs(t, x, 0.0, 0.0, 0.0, p), (0, 5), x0,
+                    method="DOP853", t_eval=t, rtol=1e-12, atol=1e-14)
+    transverse = sol.y[4] + 1j * sol.y[5]
+    assert np.abs(transverse) == pytest.approx(0.01, rel=1e-9)
+    phase = np.unwrap(np.angle(transverse))
+    assert np.polyfit(t, phase, 1)[0] == pytest.approx(lam, rel=1e-8)
+
+
+def test_eq9_disturbance_matches_thrust_torque_about_system_cm():
+    p = SpacecraftParams(x_s=0.01, y_s=0.04)
+    g = spacecraft.geometry(0.0, p)
+    torque = np.cross(p.M / p.m_n * g.r, g.F)
+    assert spacecraft.offset_disturbance(p) == pytest.approx((torque[0], torque[1]), rel=1e-12)
+
+
+def test_thrust_deviation_is_papers_formula():
+    rng = np.random.default_rng(3)
+    from cosim.physics.frames import dcm_from_quaternion, quaternion_from_euler321
+    for phi, theta, psi, beta in rng.uniform(-0.5, 0.5, size=(20, 4)):
+        dcm = dcm_from_quaternion(quaternion_from_euler321(phi, theta, psi))
+        expected = math.acos(math.cos(theta) * math.cos(phi + beta))
+        assert spacecraft.thrust_deviation(dcm, beta) == pytest.approx(expected, rel=1e-10)
+
+
+def test_published_body_inertia_warns_and_strict_mode_rejects():
+    from cosim.physics.params import InertiaTriangleWarning, ParameterError
+    with pytest.warns(InertiaTriangleWarning, match="triangle"):
+        SpacecraftParams().validate()
+    with pytest.raises(ParameterError, match="triangle"):
+        SpacecraftParams().validate(strict=True)
+    SpacecraftParams(I_s1=20.0).validate(strict=True)
+
+
+@pytest.mark.parametrize("field, value", [("m_n", 0.0), ("I_s2", -1.0), ("z_n", float("nan"))])
+def test_invalid_spacecraft_parameter_is_named(field, value):
+    from cosim.physics.params import ParameterError
+    with pytest.raises(ParameterError, match=field):
+        replace(SpacecraftParams(I_s1=20.0), **{field: value}).validate()

@@ -1,0 +1,60 @@
+"""The monolithic reference against the paper's own linear model."""
+
+import numpy as np
+import pytest
+
+from cosim.physics.linear import paper_linear_model
+from cosim.reference.monolithic import simulate_linear, simulate_reference
+from cosim.scenario import paper_scenario
+
+
+@pytest.fixture(scope="module")
+def couple_runs():
+    s = paper_scenario("couple-x")
+    return s, simulate_reference(s), simulate_linear(s)
+
+
+def test_nonlinear_and_linear_loops_agree_on_table2_and_table3(couple_runs):
+    """Within 1 %, except the mean thrust deviation, explained by the next test."""
+    _, nonlinear, linear = couple_runs
+    for table in ("table2", "table3"):
+        a, b = getattr(nonlinear, table)(), getattr(linear, table)()
+        for key in a:
+            if key == "delta_ft_mean_deg":
+                continue
+            assert b[key] == pytest.approx(a[key], rel=0.01), key
+
+
+def test_mean_deviation_gap_is_the_spin_loss_residual(couple_runs):
+    """The nonlinear spin rate settles below its nominal 6 rad/s, so Eq 12's h_ry = -tau_dx/6
+    leaves a residual torque tau_dx + omega_z h_ry; the linear model predicts the resulting
+    steady deviation exactly. That residual is why the mean delta_FT differs by ~2.5 %."""
+    s, nonlinear, linear = couple_runs
+    spin_final = nonlinear["omega_z"][-1]
+    assert spin_final < 6.0 * (1 - 1e-3)
+    residual = s.spacecraft.tau_couple_B[0] + spin_final * nonlinear["h_ry"][-1]
+    model = paper_linear_model(s.spacecraft, s.motor, s.N_g, spin_final)
+    closed = model.A - model.B @ np.array(s.controller.K)[None, :]
+    X = -np.linalg.solve(closed, model.D_x * residual)
+    assert np.hypot(X[1], X[0] + X[4]) == pytest.approx(nonlinear["delta_FT"][-1], rel=1e-5)
+    assert linear["delta_FT"][-1] < 1e-6
+    mean_gap = nonlinear.table2()["delta_ft_mean_deg"] - linear.table2()["delta_ft_mean_deg"]
+    tail = np.degrees(nonlinear["delta_FT"][-1]) * 35.0 / 50.0   # the residual over the settled 35 s
+    assert mean_gap == pytest.approx(tail, rel=0.25)
+
+
+def test_reference_meets_its_stated_tolerance():
+    """Halving the tolerance changes Table 2 and 3 by far less than the 1 % the co-simulation needs."""
+    s = paper_scenario("couple-x")
+    fine, coarse = simulate_reference(s), simulate_reference(s, rtol=1e-8, atol=1e-8)
+    for table in ("table2", "table3"):
+        a, b = getattr(fine, table)(), getattr(coarse, table)()
+        for key in a:
+            assert b[key] == pytest.approx(a[key], rel=1e-6), key
+
+
+def test_rw_law_rejects_the_disturbance_and_delta_v_is_close_to_desired(couple_runs):
+    s, nonlinear, _ = couple_runs
+    assert nonlinear["h_ry"][-1] == pytest.approx(-12.64 / 6.0, rel=1e-9)
+    assert np.max(np.abs(nonlinear["tau_rx"])) <= 0.2 and np.max(np.abs(nonlinear["tau_ry"])) <= 0.2
+    assert 99.5 < nonlinear["dv_z"][-1] < 100.0
