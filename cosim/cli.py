@@ -38,7 +38,7 @@ def cmd_paper(args) -> int:
     from cosim.reference.monolithic import simulate_reference
     from cosim.scenario import paper_scenario, reading_description
 
-    scenario = paper_scenario(args.disturbance)
+    scenario = paper_scenario(args.disturbance, rw_disturbance=args.rw_disturbance)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         scenario.spacecraft.validate()
@@ -108,6 +108,8 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--plots", metavar="DIR", help="write Figures 5-9 as PNG files to DIR")
     paper.add_argument("--disturbance", choices=READINGS, default="couple-x",
                        help="how the 12.64 N m disturbance is applied (default: couple-x)")
+    paper.add_argument("--rw-disturbance", choices=("known", "estimated"), default="known",
+                       help="Eq 12 uses the true disturbance (default) or a disturbance observer")
     paper.set_defaults(func=cmd_paper)
     lin = sub.add_parser("linearize", help="Eq 10 A and B by the paper's formulas and numerically")
     lin.add_argument("--json", action="store_true")

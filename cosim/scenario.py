@@ -37,19 +37,20 @@ def disturbance_geometry(reading: str, sc: SpacecraftParams) -> SpacecraftParams
     return replace(sc, **variants[reading])
 
 
-def paper_scenario(reading: str = "couple-x") -> Scenario:
+def paper_scenario(reading: str = "couple-x", rw_disturbance: str = "known") -> Scenario:
     """Section 4: T_b = 50 s, spin 6 rad/s, N_g = 10, FAULHABER 3890 CR, tau_Rm = 0.2 N.m, the paper's K.
 
-    The thrust is F_T = (m_s + m_n) dv_d / T_b = 316 N. Eq 12 uses the true (Eq 9) disturbance.
+    The thrust is F_T = (m_s + m_n) dv_d / T_b = 316 N. Eq 12 uses the true disturbance
+    (couple + Eq 9 + thrust-point offset) when ``rw_disturbance`` is "known", else an observer.
     """
     base = SpacecraftParams()
     T_b, delta_v_d = 50.0, 100.0
     sc = disturbance_geometry(reading, replace(base, F_T=base.m_total * delta_v_d / T_b))
     spin = 6.0
-    ctrl = ControllerParams(spin=spin, tau_d=offset_disturbance(sc), V_max=18.0)
-    scenario = Scenario(spacecraft=sc, motor=load_motor(PAPER_MOTOR), N_g=10.0, controller=ctrl,
-                        T_b=T_b, delta_v_d=delta_v_d)
-    return scenario
+    ctrl = ControllerParams(spin=spin, tau_d=offset_disturbance(sc), V_max=18.0,
+                            disturbance=rw_disturbance)
+    return Scenario(spacecraft=sc, motor=load_motor(PAPER_MOTOR), N_g=10.0, controller=ctrl,
+                    T_b=T_b, delta_v_d=delta_v_d)
 
 
 def reading_description(scenario: Scenario, reading: str) -> dict:
@@ -68,8 +69,11 @@ def reading_description(scenario: Scenario, reading: str) -> dict:
         "motor": motor.name, "gear_ratio": scenario.N_g,
         "c_f_Nms_per_rad": motor.c_f, "rotor_inertia_kgm2": motor.J_rotor,
         "K": list(ctrl.K), "gamma": ctrl.gamma, "tau_Rm_Nm": ctrl.tau_Rm, "V_limit_V": ctrl.V_max,
-        "rw_law_disturbance_Nm": list(ctrl.tau_d),
-        "rw_law_disturbance_source": "true disturbance (configured couple + Eq 9 + thrust-point offset)",
+        "rw_law_disturbance_Nm": list(ctrl.tau_d) if ctrl.disturbance == "known" else None,
+        "rw_law_disturbance_source": (
+            "true disturbance (configured couple + Eq 9 + thrust-point offset)" if ctrl.disturbance == "known"
+            else f"disturbance observer on Eq 10 (body couple x, y and gimbal-axis torque), "
+                 f"bandwidth {ctrl.observer_bandwidth} rad/s"),
         "current": "I = k2 (V - k1 omega_em) / k_t, k_t = stall torque / stall current",
         "tau_em": "k2 (V - k1 omega_em) - c_f omega_em (rotor inertia carried on the beta axis)",
         "beta_ddot_m": "Table 2's 'u_m (rad/s^2)' read as max |beta_ddot|",

@@ -15,6 +15,7 @@ SIGNALS = {
     "h_rx": "N.m.s", "h_ry": "N.m.s", "delta_FT": "rad", "dv_z": "m/s",
     "V": "V", "omega_em": "rad/s", "tau_em": "N.m", "current": "A", "M_ox": "N.m",
     "tau_rx": "N.m", "tau_ry": "N.m",
+    "tau_dx_rw": "N.m", "tau_dy_rw": "N.m",     # disturbance used by Eq 12 (known or estimated)
 }
 
 

@@ -135,7 +135,9 @@ class ControllerParams:
     gamma: float = 10.0          # [1/(N.m.s)] tanh gain of Eq 12 (not given in the paper)
     spin: float = 6.0            # [rad/s] nominal spin rate omega_bar_s used by Eq 12
     V_max: float = 18.0          # [V] command limit
-    tau_d: tuple[float, float] = (0.0, 0.0)  # [N.m] disturbance (tau_dx, tau_dy) used by Eq 12
+    tau_d: tuple[float, float] = (0.0, 0.0)  # [N.m] known disturbance (tau_dx, tau_dy) for Eq 12
+    disturbance: str = "known"   # "known": Eq 12 uses tau_d; "estimated": a disturbance observer
+    observer_bandwidth: float = 2.0  # [rad/s] convergence rate of the disturbance estimate
 
     def validate(self) -> None:
         """Raise ParameterError on a non-finite gain or a non-positive limit."""
@@ -146,6 +148,10 @@ class ControllerParams:
                 problems.append(f"{name} = {value!r} must be > 0")
         if not np.all(np.isfinite(self.tau_d)):
             problems.append(f"tau_d = {self.tau_d!r}")
+        if self.disturbance not in ("known", "estimated"):
+            problems.append(f"disturbance = {self.disturbance!r} must be 'known' or 'estimated'")
+        if not math.isfinite(self.observer_bandwidth) or self.observer_bandwidth <= 0:
+            problems.append(f"observer_bandwidth = {self.observer_bandwidth!r} must be > 0")
         if problems:
             raise ParameterError("invalid controller parameters: " + "; ".join(problems))
 

@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from cosim.physics import controller, gimbal_motor, spacecraft
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import Scenario
-from cosim.trajectory import Trajectory
+from cosim.trajectory import SIGNALS, Trajectory
 
 METHOD = "DOP853"
 RTOL = 1e-10
@@ -27,51 +27,74 @@ class ReferenceError(RuntimeError):
     """The reference integration failed; the message carries scipy's."""
 
 
-def _feedback(x: np.ndarray, scenario: Scenario):
-    """Controller and drive at state x: (spacecraft outputs, drive outputs, wheel torques)."""
-    y = spacecraft.outputs(x)
-    X = np.array([y.phi, y.theta, y.omega_BN_B[0], y.omega_BN_B[1], y.beta, y.beta_dot])
-    V_command = controller.voltage_command(X, scenario.controller)
-    drive = gimbal_motor.drive(V_command, y.beta_dot, scenario.motor, scenario.N_g)
-    tau_dx, tau_dy = scenario.controller.tau_d
-    tau_rw = controller.wheel_torques(y.h_rx, y.h_ry, tau_dx, tau_dy, scenario.controller)
-    return y, drive, tau_rw
+class _ClosedLoop:
+    """Spacecraft + drive + controller at one state; the state is the spacecraft's, followed by
+    the disturbance-observer state z (2) when the controller estimates the disturbance."""
+
+    def __init__(self, scenario: Scenario):
+        if scenario.motor is None:
+            raise ValueError("the scenario has no motor")
+        self.scenario = scenario
+        self.sc = replace(scenario.spacecraft,
+                          J_drive=gimbal_motor.reflected_inertia(scenario.motor, scenario.N_g))
+        ctrl = scenario.controller
+        self.estimated = ctrl.disturbance == "estimated"
+        if self.estimated:
+            self.model = paper_linear_model(scenario.spacecraft, scenario.motor, scenario.N_g, ctrl.spin)
+            gimbal_torque = self.model.B[:, 0] / (scenario.motor.k2 * scenario.N_g)
+            self.E = np.column_stack([self.model.D_x, self.model.D_y, gimbal_torque])
+            self.L = controller.observer_gain(self.E, ctrl.observer_bandwidth)
+
+    def initial_state(self) -> np.ndarray:
+        x0 = spacecraft.initial_state(self.scenario.initial)
+        if not self.estimated:
+            return x0
+        y = spacecraft.outputs(x0)
+        X = np.array([y.phi, y.theta, y.omega_BN_B[0], y.omega_BN_B[1], y.beta, y.beta_dot])
+        return np.concatenate([x0, -self.L @ X])     # disturbance estimate 0 at t = 0
+
+    def evaluate(self, t: float, x: np.ndarray):
+        """(dx/dt, spacecraft outputs, drive outputs, wheel torques, disturbance used by Eq 12)."""
+        s, ctrl = self.scenario, self.scenario.controller
+        xs = x[:spacecraft.N_STATES]
+        y = spacecraft.outputs(xs)
+        X = np.array([y.phi, y.theta, y.omega_BN_B[0], y.omega_BN_B[1], y.beta, y.beta_dot])
+        V_command = controller.voltage_command(X, ctrl)
+        drive = gimbal_motor.drive(V_command, y.beta_dot, s.motor, s.N_g)
+        if self.estimated:
+            z = x[spacecraft.N_STATES:]
+            tau_d = controller.disturbance_estimate(z, X, self.L)[:2]
+        else:
+            tau_d = np.asarray(ctrl.tau_d)
+        tau_rx, tau_ry = controller.wheel_torques(y.h_rx, y.h_ry, tau_d[0], tau_d[1], ctrl)
+        dx = spacecraft.spacecraft_rhs(t, xs, drive.M_ox, tau_rx, tau_ry, self.sc)
+        if self.estimated:
+            known = np.array([tau_rx + ctrl.spin * y.h_ry, tau_ry - ctrl.spin * y.h_rx, 0.0])
+            dz = controller.disturbance_observer_rate(z, X, drive.V, known, self.model.A,
+                                                      self.model.B, self.E, self.L)
+            dx = np.concatenate([dx, dz])
+        return dx, y, drive, (tau_rx, tau_ry), tau_d
 
 
 def simulate_reference(scenario: Scenario, t_eval: np.ndarray | None = None,
                        rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
     """Run the closed loop from 0 to T_b; sample on ``t_eval`` (default every 5 ms)."""
-    if scenario.motor is None:
-        raise ValueError("the scenario has no motor")
-    sc = replace(scenario.spacecraft, J_drive=gimbal_motor.reflected_inertia(scenario.motor, scenario.N_g))
+    loop = _ClosedLoop(scenario)
     if t_eval is None:
         t_eval = np.linspace(0.0, scenario.T_b, int(round(scenario.T_b / 5e-3)) + 1)
-
-    def rhs(t, x):
-        y, drive, (tau_rx, tau_ry) = _feedback(x, scenario)
-        return spacecraft.spacecraft_rhs(t, x, drive.M_ox, tau_rx, tau_ry, sc)
-
-    x0 = spacecraft.initial_state(scenario.initial)
-    sol = solve_ivp(rhs, (0.0, scenario.T_b), x0, method=METHOD, t_eval=t_eval, rtol=rtol, atol=atol)
+    sol = solve_ivp(lambda t, x: loop.evaluate(t, x)[0], (0.0, scenario.T_b), loop.initial_state(),
+                    method=METHOD, t_eval=t_eval, rtol=rtol, atol=atol)
     if not sol.success:
         raise ReferenceError(f"reference integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-    return _sample(sol.t, sol.y, rhs, scenario)
-
-
-def _sample(t: np.ndarray, states: np.ndarray, rhs, scenario: Scenario) -> Trajectory:
-    names = ("phi", "theta", "psi", "omega_x", "omega_y", "omega_z", "beta", "beta_dot",
-             "beta_ddot", "h_rx", "h_ry", "delta_FT", "dv_z", "V", "omega_em", "tau_em", "current",
-             "M_ox", "tau_rx", "tau_ry")
-    rows = np.empty((len(t), len(names)))
-    for k, (tk, x) in enumerate(zip(t, states.T)):
-        y, drive, (tau_rx, tau_ry) = _feedback(x, scenario)
-        beta_ddot = rhs(tk, x)[8]
-        rows[k] = (y.phi, y.theta, y.psi, *y.omega_BN_B, y.beta, y.beta_dot, beta_ddot, y.h_rx, y.h_ry,
-                   y.delta_FT, y.dv_z, drive.V, drive.omega_em, drive.tau_em, drive.current,
-                   drive.M_ox, tau_rx, tau_ry)
-    signals = {name: rows[:, j] for j, name in enumerate(names)}
+    rows = []
+    for tk, x in zip(sol.t, sol.y.T):
+        dx, y, drive, (tau_rx, tau_ry), tau_d = loop.evaluate(tk, x)
+        rows.append((y.phi, y.theta, y.psi, *y.omega_BN_B, y.beta, y.beta_dot, dx[8], y.h_rx, y.h_ry,
+                     y.delta_FT, y.dv_z, drive.V, drive.omega_em, drive.tau_em, drive.current,
+                     drive.M_ox, tau_rx, tau_ry, *tau_d))
+    signals = dict(zip(SIGNALS, np.array(rows).T))
     signals["psi"] = np.unwrap(signals["psi"])
-    return Trajectory(t, signals)
+    return Trajectory(sol.t, signals)
 
 
 def simulate_linear(scenario: Scenario, t_eval: np.ndarray | None = None) -> Trajectory:
@@ -113,6 +136,6 @@ def simulate_linear(scenario: Scenario, t_eval: np.ndarray | None = None) -> Tra
                          beta_ddot=X_dot[5], h_rx=x[6], h_ry=x[7], dv_z=x[8],
                          delta_FT=np.arccos(np.clip(np.cos(x[1]) * np.cos(x[0] + x[4]), -1, 1)),
                          V=d.V, omega_em=d.omega_em, tau_em=d.tau_em, current=d.current, M_ox=d.M_ox,
-                         tau_rx=tau_rx, tau_ry=tau_ry))
+                         tau_rx=tau_rx, tau_ry=tau_ry, tau_dx_rw=ctrl.tau_d[0], tau_dy_rw=ctrl.tau_d[1]))
     signals = {name: np.array([row[name] for row in rows]) for name in rows[0]}
     return Trajectory(sol.t, signals)

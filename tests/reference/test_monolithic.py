@@ -58,3 +58,26 @@ def test_rw_law_rejects_the_disturbance_and_delta_v_is_close_to_desired(couple_r
     assert nonlinear["h_ry"][-1] == pytest.approx(-12.64 / 6.0, rel=1e-9)
     assert np.max(np.abs(nonlinear["tau_rx"])) <= 0.2 and np.max(np.abs(nonlinear["tau_ry"])) <= 0.2
     assert 99.5 < nonlinear["dv_z"][-1] < 100.0
+
+
+def test_estimated_disturbance_converges_to_the_couple():
+    s = paper_scenario("couple-x", rw_disturbance="estimated")
+    tr = simulate_reference(s)
+    # the estimate includes the small spin-loss residual: tau_dx (6 / spin_final) within 1 %
+    assert tr["tau_dx_rw"][-1] == pytest.approx(12.64, rel=0.01)
+    assert abs(tr["tau_dy_rw"][-1]) < 1e-6
+    assert tr["delta_FT"][-1] < 1e-6           # the spin-loss residual is rejected too
+
+
+def test_estimated_disturbance_includes_the_cm_imbalance():
+    """For a real body C.M. offset the observer finds Eq 9's torque plus M spin^2 L y_s."""
+    s = paper_scenario("offset-y", rw_disturbance="estimated")
+    sc = s.spacecraft
+    expected = sc.F_T * sc.M * sc.y_s / sc.m_n + sc.M * 36.0 * (sc.z_s + sc.z_n) * sc.y_s
+    tr = simulate_reference(s)
+    assert tr["tau_dx_rw"][-1] == pytest.approx(expected, rel=0.01)
+    assert tr.table2()["delta_ft_mean_deg"] < paper_scenario_mean("offset-y")
+
+
+def paper_scenario_mean(reading):
+    return simulate_reference(paper_scenario(reading)).table2()["delta_ft_mean_deg"]
