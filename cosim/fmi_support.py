@@ -1,0 +1,467 @@
+"""FMI 2.0 co-simulation support shared by the tvc-cosim FMUs.
+
+This module is shipped inside every FMU (``resources/cosim/fmi_support.py``)
+and therefore imports only pythonfmu, numpy and the standard library.
+
+It turns a thin :class:`pythonfmu.Fmi2Slave` into an FMU that strict
+importers accept:
+
+* :class:`UnitReal` -- a ``Real`` variable that declares its SI unit;
+* :class:`TvcSlave` -- a base slave that writes a clean modelDescription.xml
+  (UnitDefinitions, capability flags, true output dependencies,
+  InitialUnknowns, ``physics_hash`` stamp), saves/restores/serializes the
+  whole instance state, validates parameters at exitInitializationMode and
+  keeps outputs consistent with state and inputs at every read;
+* :func:`rk4_substeps` -- a tiny fixed-step RK4 integrator for ``advance``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import re
+from abc import abstractmethod
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.variables import ScalarVariable
+
+#: Name of the stamp file written by ``cosim.build`` into the staged ``cosim/`` package.
+STAMP_FILE = "PHYSICS_HASH"
+#: ``physics_hash`` value of a slave that does not run from a built FMU.
+UNSTAMPED = "unstamped"
+
+# SI base-unit exponents (FMI 2.0 <BaseUnit> attributes) of the accepted unit symbols.
+_SYMBOLS: dict[str, dict[str, int]] = {
+    "1": {},
+    "kg": {"kg": 1},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "A": {"A": 1},
+    "K": {"K": 1},
+    "mol": {"mol": 1},
+    "cd": {"cd": 1},
+    "rad": {"rad": 1},
+    "Hz": {"s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "Pa": {"kg": 1, "m": -1, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "W": {"kg": 1, "m": 2, "s": -3},
+    "C": {"s": 1, "A": 1},
+    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
+    "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
+    "Wb": {"kg": 1, "m": 2, "s": -2, "A": -1},
+    "T": {"kg": 1, "s": -2, "A": -1},
+    "H": {"kg": 1, "m": 2, "s": -2, "A": -2},
+}
+_FACTOR = re.compile(r"([A-Za-z]+|1)(-?\d+)?")
+
+# Instance attributes that belong to pythonfmu/TvcSlave plumbing, not to the model state.
+# ``log_queue`` in particular must stay the very list object the C wrapper holds.
+_NOT_STATE = frozenset({
+    "vars", "log_queue", "instance_name", "resources", "visible", "guid", "author",
+    "license", "version", "copyright", "modelName", "description", "default_experiment",
+    "physics_hash", "_depends_on", "_initial_depends_on",
+})
+
+
+def si_exponents(unit: str) -> dict[str, int]:
+    """Return the SI base-unit exponents of a Modelica-style unit string.
+
+    Parameters
+    ----------
+    unit : str
+        Unit such as ``"N.m"``, ``"rad/s"``, ``"kg.m2"``, ``"m/s2"`` or ``"1"``.
+
+    Returns
+    -------
+    dict[str, int]
+        Non-zero exponents keyed by FMI ``BaseUnit`` attribute (kg, m, s, A, K, mol, cd, rad).
+
+    Raises
+    ------
+    ValueError
+        If the string contains an unknown symbol or is malformed.
+    """
+    numerator, _, denominator = unit.partition("/")
+    exponents: dict[str, int] = {}
+    for sign, part in ((1, numerator), (-1, denominator)):
+        if sign == -1 and not part:
+            continue
+        for factor in part.split("."):
+            match = _FACTOR.fullmatch(factor)
+            if match is None or match.group(1) not in _SYMBOLS:
+                raise ValueError(f"unknown unit {unit!r}: cannot parse factor {factor!r}")
+            power = sign * int(match.group(2) or 1)
+            for base, exponent in _SYMBOLS[match.group(1)].items():
+                exponents[base] = exponents.get(base, 0) + power * exponent
+    return {base: exponent for base, exponent in exponents.items() if exponent}
+
+
+class UnitReal(Real):
+    """A pythonfmu ``Real`` variable that declares its SI unit.
+
+    Parameters
+    ----------
+    name : str
+        Variable name (also the attribute name on the slave, see pythonfmu).
+    unit : str
+        SI unit string, e.g. ``"N.m"``, ``"rad/s"``, ``"1"`` for dimensionless.
+    start : float, optional
+        Start value; pythonfmu fills it from the attribute when required.
+    **kwargs
+        ``causality``, ``variability``, ``initial``, ``description``, ``getter``, ``setter``.
+    """
+
+    def __init__(self, name: str, unit: str, start: float | None = None, **kwargs: Any):
+        super().__init__(name, start=start, **kwargs)
+        si_exponents(unit)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        """Return the ``<ScalarVariable>`` element with ``unit`` set on its ``<Real>`` child."""
+        node = super().to_xml()
+        node.find("Real").set("unit", self.unit)
+        return node
+
+
+def _read_stamp(directory: Path) -> str:
+    """Return the stamp stored in ``directory/PHYSICS_HASH``, or :data:`UNSTAMPED`."""
+    try:
+        return (directory / STAMP_FILE).read_text(encoding="utf-8").strip()
+    except OSError:
+        return UNSTAMPED
+
+
+#: Stamp of the ``cosim`` package this module was imported from (the code that actually runs).
+CODE_STAMP = _read_stamp(Path(__file__).resolve().parent)
+
+
+class TvcSlave(Fmi2Slave):
+    """Base class of the tvc-cosim co-simulation slaves.
+
+    Subclasses register their variables with :meth:`register_variable`
+    (every output declares ``depends_on``, its direct feed-through inputs)
+    and implement :meth:`advance` and :meth:`update_outputs`; optionally
+    :meth:`validate_parameters` and :meth:`initialize_state`.
+
+    Every attribute in the instance ``__dict__`` except pythonfmu plumbing is
+    FMU state: it is deep-copied by fmi2GetFMUstate, restored by
+    fmi2SetFMUstate and pickled by fmi2SerializeFMUstate. Keep such attributes
+    deep-copyable and picklable (numbers, numpy arrays, plain objects); keep
+    functions and constant tables at class or module level.
+    """
+
+    def __init__(self, **kwargs: Any):
+        super().__init__(**kwargs)
+        self._depends_on: dict[str, tuple[str, ...]] = {}
+        self._initial_depends_on: dict[str, tuple[str, ...]] = {}
+        self._initialized = False
+        self._outputs_stale = True
+        own = UNSTAMPED if self.resources is None else _read_stamp(Path(self.resources) / "cosim")
+        self.physics_hash = own
+        self.register_variable(String(
+            "physics_hash", causality=Fmi2Causality.local, variability=Fmi2Variability.constant,
+            initial=Fmi2Initial.exact,
+            description="sha256 of the shipped cosim sources this FMU was built from"))
+
+    # ------------------------------------------------------------------ variables
+    def register_variable(self, var: ScalarVariable, nested: bool = True, *,
+                          depends_on: Sequence[str] | None = None,
+                          initial_depends_on: Sequence[str] | None = None) -> None:
+        """Register an FMI variable.
+
+        Parameters
+        ----------
+        var : ScalarVariable
+            The variable; Real variables must be :class:`UnitReal` and every
+            variable must state its ``variability``.
+        nested : bool
+            As in pythonfmu: a dotted name addresses an attribute of a sub-object.
+        depends_on : sequence of str, optional
+            Required for outputs, forbidden otherwise: names of the inputs the
+            output depends on directly (feed-through) during stepping; ``()``
+            means no direct feed-through.
+        initial_depends_on : sequence of str, optional
+            Inputs the output depends on in Initialization Mode, if different
+            from ``depends_on`` (all parameters are always listed as well).
+        """
+        if isinstance(var, Real) and not isinstance(var, UnitReal):
+            raise TypeError(f"variable {var.name!r}: use UnitReal so that its unit is declared")
+        if var.variability is None:
+            raise ValueError(f"variable {var.name!r}: variability must be given explicitly")
+        is_output = var.causality == Fmi2Causality.output
+        if is_output != (depends_on is not None):
+            raise ValueError(f"variable {var.name!r}: depends_on is required for outputs "
+                             "and only allowed for outputs")
+        if initial_depends_on is not None and not is_output:
+            raise ValueError(f"variable {var.name!r}: initial_depends_on is only allowed for outputs")
+        if is_output:
+            self._depends_on[var.name] = tuple(depends_on)
+            self._initial_depends_on[var.name] = tuple(
+                depends_on if initial_depends_on is None else initial_depends_on)
+        parents = var.name.split(".")[:-1] if nested else []
+
+        def owner() -> Any:
+            # resolved at every access, so that a restored (replaced) sub-object is used
+            obj = self
+            for name in parents:
+                obj = getattr(obj, name)
+            return obj
+
+        if var.getter is None:
+            var.getter = lambda: getattr(owner(), var.local_name)
+        if (var.setter is None and var.variability != Fmi2Variability.constant
+                and hasattr(owner(), var.local_name)):
+            var.setter = lambda value: setattr(owner(), var.local_name, value)
+        super().register_variable(var, nested)
+
+    # ------------------------------------------------------------------ modelDescription
+    def to_xml(self, model_options: dict[str, Any] | None = None) -> Element:
+        """Build modelDescription.xml that passes ``fmpy validate`` without problems."""
+        root = super().to_xml(model_options or {})
+        cosim = root.find("CoSimulation")
+        cosim.set("needsExecutionTool", "false")
+        cosim.set("canGetAndSetFMUstate", "true")
+        cosim.set("canSerializeFMUstate", "true")
+
+        units = sorted({v.unit for v in self.vars.values() if isinstance(v, UnitReal)})
+        if units:
+            definitions = Element("UnitDefinitions")
+            for unit in units:
+                SubElement(SubElement(definitions, "Unit", name=unit), "BaseUnit",
+                           {k: str(e) for k, e in si_exponents(unit).items()})
+            # FMI 2.0 schema order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
+            root.insert(list(root).index(cosim) + 1, definitions)
+
+        structure = root.find("ModelStructure")
+        structure.clear()
+        variables = list(self.vars.values())
+        index = {v.name: i + 1 for i, v in enumerate(variables)}
+        inputs = {v.name for v in variables if v.causality == Fmi2Causality.input}
+        parameters = [index[v.name] for v in variables if v.causality == Fmi2Causality.parameter]
+
+        def input_indices(output: str, names: Iterable[str]) -> list[int]:
+            unknown = set(names) - inputs
+            if unknown:
+                raise ValueError(f"output {output!r} depends on {sorted(unknown)}, which are not inputs")
+            return [index[name] for name in names]
+
+        outputs = [v for v in variables if v.causality == Fmi2Causality.output]
+        if outputs:
+            node = SubElement(structure, "Outputs")
+            for v in outputs:
+                deps = sorted(input_indices(v.name, self._depends_on[v.name]))
+                SubElement(node, "Unknown", index=str(index[v.name]),
+                           dependencies=" ".join(map(str, deps)))
+        initial_unknowns = []
+        for v in variables:
+            if v.causality == Fmi2Causality.calculatedParameter:
+                initial_unknowns.append((v, parameters))
+            elif v.causality == Fmi2Causality.output and _effective_initial(v) != Fmi2Initial.exact:
+                deps = input_indices(v.name, self._initial_depends_on[v.name]) + parameters
+                initial_unknowns.append((v, sorted(deps)))
+        if initial_unknowns:
+            node = SubElement(structure, "InitialUnknowns")
+            for v, deps in initial_unknowns:
+                SubElement(node, "Unknown", index=str(index[v.name]),
+                           dependencies=" ".join(map(str, deps)))
+        return root
+
+    # ------------------------------------------------------------------ hooks
+    def validate_parameters(self) -> list[str]:
+        """Return one message per invalid parameter (name, value, unit, rule); empty if valid.
+
+        Called at exitInitializationMode after all Real parameters were
+        checked to be finite. The default accepts everything.
+        """
+        return []
+
+    def initialize_state(self) -> None:
+        """Set the internal state from the (validated) parameters at exitInitializationMode."""
+
+    @abstractmethod
+    def update_outputs(self) -> None:
+        """Compute every output attribute from the current state and inputs.
+
+        Called at exitInitializationMode and before any variable read that
+        follows a doStep or a variable write, so it must be a pure function of
+        the state and inputs (it may run any number of times).
+        """
+
+    @abstractmethod
+    def advance(self, current_time: float, step_size: float) -> bool:
+        """Advance the internal state from ``current_time`` by ``step_size`` [s].
+
+        Returns
+        -------
+        bool
+            ``True`` if the step was completed (``False`` yields fmi2Discard).
+        """
+
+    def require_positive(self, *names: str) -> list[str]:
+        """Return a problem message for each named parameter that is not > 0."""
+        problems = []
+        for name in names:
+            value = getattr(self, name)
+            if not value > 0:
+                problems.append(f"parameter {name!r} = {value!r} {self._unit_of(name)}: must be > 0")
+        return problems
+
+    # ------------------------------------------------------------------ FMI calls
+    def exit_initialization_mode(self) -> None:
+        """Validate parameters, initialize the state and compute the outputs.
+
+        Invalid parameters are logged with fmi2Error status (delivered when
+        logging is on) and then raised as ``ValueError``: pythonfmu 0.7 turns
+        any exception into fmi2Fatal.
+        """
+        problems = [
+            f"parameter {v.name!r} = {v.getter()!r} {v.unit}: must be finite"
+            for v in self.vars.values()
+            if isinstance(v, UnitReal) and v.causality == Fmi2Causality.parameter
+            and not math.isfinite(v.getter())
+        ] or list(self.validate_parameters())
+        if problems:
+            for problem in problems:
+                self.log(problem, Fmi2Status.error)
+            raise ValueError("; ".join(problems))
+        if CODE_STAMP != self.physics_hash:
+            self.log(f"built with physics_hash {self.physics_hash}, but the "
+                     f"cosim package running is {Path(__file__).resolve().parent} with stamp "
+                     f"{CODE_STAMP}: the process imported another 'cosim' before this FMU",
+                     Fmi2Status.warning)
+        self.initialize_state()
+        self._initialized = True
+        self._outputs_stale = True
+        self._refresh_outputs()
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep: :meth:`advance`, then mark outputs for recomputation."""
+        completed = self.advance(current_time, step_size)
+        self._outputs_stale = True
+        return completed
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        """fmi2GetReal, after recomputing stale outputs."""
+        self._refresh_outputs()
+        return super().get_real(vrs)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        """fmi2GetInteger, after recomputing stale outputs."""
+        self._refresh_outputs()
+        return super().get_integer(vrs)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        """fmi2GetBoolean, after recomputing stale outputs."""
+        self._refresh_outputs()
+        return super().get_boolean(vrs)
+
+    def get_string(self, vrs: list[int]) -> list[str]:
+        """fmi2GetString, after recomputing stale outputs."""
+        self._refresh_outputs()
+        return super().get_string(vrs)
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        """fmi2SetReal; outputs are recomputed at the next read."""
+        super().set_real(vrs, values)
+        self._outputs_stale = True
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        """fmi2SetInteger; outputs are recomputed at the next read."""
+        super().set_integer(vrs, values)
+        self._outputs_stale = True
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        """fmi2SetBoolean; outputs are recomputed at the next read."""
+        super().set_boolean(vrs, values)
+        self._outputs_stale = True
+
+    def set_string(self, vrs: list[int], values: list[str]) -> None:
+        """fmi2SetString; outputs are recomputed at the next read."""
+        super().set_string(vrs, values)
+        self._outputs_stale = True
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        """fmi2GetFMUstate: deep copy of every non-plumbing instance attribute."""
+        return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in _NOT_STATE})
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        """fmi2SetFMUstate: restore a copy of ``state`` (which stays reusable)."""
+        self.__dict__.update(copy.deepcopy(state))
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        """fmi2SerializeFMUstate payload (pickle)."""
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
+        """fmi2DeSerializeFMUstate: inverse of :meth:`_fmu_state_to_bytes`; trusted bytes only."""
+        return pickle.loads(data)
+
+    # ------------------------------------------------------------------ internals
+    def _refresh_outputs(self) -> None:
+        """Run :meth:`update_outputs` once after initialization if inputs or state changed."""
+        if self._initialized and self._outputs_stale:
+            self.update_outputs()
+            self._outputs_stale = False
+
+    def _unit_of(self, name: str) -> str:
+        """Return the unit of the UnitReal variable ``name``, or ``""``."""
+        for v in self.vars.values():
+            if v.name == name and isinstance(v, UnitReal):
+                return v.unit
+        return ""
+
+
+def _effective_initial(var: ScalarVariable) -> Fmi2Initial:
+    """Return ``initial`` of an output, applying the FMI 2.0 default when unset."""
+    if var.initial is not None:
+        return var.initial
+    if var.variability == Fmi2Variability.constant:
+        return Fmi2Initial.exact
+    return Fmi2Initial.calculated
+
+
+def rk4_substeps(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray, h: float,
+                 n_sub: int, *args: Any) -> np.ndarray:
+    """Integrate ``dx/dt = rhs(t, x, *args)`` over ``[t, t + h]`` with classical RK4.
+
+    Parameters
+    ----------
+    rhs : callable
+        Right-hand side ``rhs(t, x, *args) -> dx/dt`` (state units per s).
+    t : float
+        Start time [s].
+    x : numpy.ndarray
+        State at ``t``; not modified.
+    h : float
+        Interval length [s].
+    n_sub : int
+        Number of equal RK4 substeps, ``dt = h / n_sub``.
+    *args
+        Extra arguments passed to ``rhs`` (held inputs, parameters).
+
+    Returns
+    -------
+    numpy.ndarray
+        State at ``t + h``. Local error O(dt**5) per substep, global error
+        O(dt**4) over the interval, for smooth ``rhs`` with inputs held constant.
+    """
+    dt = h / n_sub
+    x = np.asarray(x, dtype=float)
+    for i in range(n_sub):
+        ti = t + i * dt
+        k1 = rhs(ti, x, *args)
+        k2 = rhs(ti + 0.5 * dt, x + 0.5 * dt * k1, *args)
+        k3 = rhs(ti + 0.5 * dt, x + 0.5 * dt * k2, *args)
+        k4 = rhs(ti + dt, x + dt * k3, *args)
+        x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x

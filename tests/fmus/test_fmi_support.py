@@ -1,0 +1,303 @@
+"""Tests of cosim.fmi_support and cosim.build on the toy FMU (tests/fmus/toy/toy_fmu.py).
+
+The pytest process imports ``cosim``; an FMU loaded here would run the host's
+``cosim`` instead of its own copy (pythonfmu shares the interpreter). All
+checks that execute the FMU therefore run through ``cosim.build.run_isolated``
+in a fresh interpreter that never imported the project.
+"""
+
+import math
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+from pythonfmu import Fmi2Causality, Fmi2Variability, Real
+
+from cosim.build import ROOT, build_fmus, physics_hash, run_isolated
+from cosim.fmi_support import TvcSlave, UnitReal, rk4_substeps, si_exponents
+
+TOY = Path(__file__).parent / "toy" / "toy_fmu.py"
+DEFAULTS = {"mass": 2.0, "damping": 0.3, "stiffness": 5.0, "x0": 0.1, "v0": -0.2}
+
+# fmpy harness shared by the isolated runs: open(path, name, logging) -> (fmu, vr, messages)
+FMPY_HARNESS = r'''
+from ctypes import byref
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (FMU2Slave, calloc, free, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.logging import addLoggerProxy
+
+_KEEP = []
+
+def open_fmu(path, name, params=None):
+    messages = []
+    def logger(env, instance, status, category, message):
+        messages.append([int(status), (category or b"").decode(), message.decode()])
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))
+    _KEEP.append((callbacks, logger))
+    md = read_model_description(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu.instantiate(callbacks=callbacks, loggingOn=True)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for key, value in (params or {}).items():
+        fmu.setReal([vr[key]], [value])
+    return fmu, vr, messages
+
+def outputs(fmu, vr):
+    return fmu.getReal([vr["position"], vr["accel_demand"]])
+
+def run(fmu, vr, n, t0=0.0, h=1e-3):
+    rows = []
+    for i in range(n):
+        fmu.setReal([vr["force"]], [0.25 * (i + 1)])
+        fmu.doStep(t0 + i * h, h)
+        rows.append(outputs(fmu, vr))
+    return rows
+'''
+
+
+@pytest.fixture(scope="module")
+def toy_fmu(tmp_path_factory):
+    """Build the toy FMU once for this module."""
+    return build_fmus(tmp_path_factory.mktemp("fmus"), {"toy": TOY})["toy"]
+
+
+@pytest.fixture(scope="module")
+def model_description(toy_fmu):
+    with zipfile.ZipFile(toy_fmu) as archive:
+        return ElementTree.fromstring(archive.read("modelDescription.xml"))
+
+
+def reference_outputs(x, v, force, p):
+    """Return [position, accel_demand] of the toy from its state and input."""
+    return [x, (force - p["damping"] * v - p["stiffness"] * x) / p["mass"]]
+
+
+# ---------------------------------------------------------------- modelDescription
+def test_fmpy_validation_reports_nothing(toy_fmu):
+    assert validate_fmu(str(toy_fmu)) == []
+    cli = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(toy_fmu)],
+                         capture_output=True, text=True, check=True)
+    assert cli.stdout.strip() == "No problems found."
+
+
+def test_units_capabilities_and_stamp(toy_fmu, model_description):
+    md = model_description
+    children = [child.tag for child in md]
+    assert children.index("UnitDefinitions") == children.index("CoSimulation") + 1
+    cosim = md.find("CoSimulation").attrib
+    assert (cosim["needsExecutionTool"], cosim["canGetAndSetFMUstate"], cosim["canSerializeFMUstate"]) \
+        == ("false", "true", "true")
+    reals = [sv.find("Real") for sv in md.iter("ScalarVariable") if sv.find("Real") is not None]
+    assert reals and all("unit" in real.attrib for real in reals)
+    declared = {unit.get("name"): unit.find("BaseUnit").attrib for unit in md.iter("Unit")}
+    assert set(declared) == {real.get("unit") for real in reals}
+    assert declared["N.s/m"] == {"kg": "1", "s": "-1"}
+    # the stamp equals the hash of the cosim copy shipped in the very same archive
+    stamp = next(sv for sv in md.iter("ScalarVariable") if sv.get("name") == "physics_hash")
+    assert (stamp.get("causality"), stamp.get("variability")) == ("local", "constant")
+    shipped = Path(toy_fmu).parent / "unzipped"
+    with zipfile.ZipFile(toy_fmu) as archive:
+        archive.extractall(shipped)
+    assert stamp.find("String").get("start") == physics_hash(shipped / "resources")
+    assert (shipped / "resources" / "cosim" / "PHYSICS_HASH").read_text().strip() == stamp.find("String").get("start")
+
+
+def test_model_structure(model_description):
+    variables = list(model_description.iter("ScalarVariable"))
+    index = {sv.get("name"): str(i + 1) for i, sv in enumerate(variables)}
+    parameters = sorted(int(index[sv.get("name")]) for sv in variables if sv.get("causality") == "parameter")
+    structure = model_description.find("ModelStructure")
+    outputs = {u.get("index"): u.get("dependencies") for u in structure.find("Outputs")}
+    assert outputs == {index["position"]: "", index["accel_demand"]: index["force"]}
+    initial = {u.get("index"): u.get("dependencies") for u in structure.find("InitialUnknowns")}
+    assert initial == {
+        index["position"]: " ".join(map(str, parameters)),
+        index["accel_demand"]: " ".join(map(str, sorted(parameters + [int(index["force"])]))),
+    }
+
+
+# ---------------------------------------------------------------- runtime (isolated fmpy)
+def test_outputs_after_initialization_feedthrough_and_own_cosim(toy_fmu):
+    params = {"mass": 4.0, "x0": 0.3, "v0": 0.7, "force": 1.5}
+    result = run_isolated(FMPY_HARNESS + r'''
+import sys
+fmu, vr, messages = open_fmu(PAYLOAD["fmu"], "toy", PAYLOAD["params"])
+fmu.exitInitializationMode()
+init = outputs(fmu, vr)
+fmu.setReal([vr["force"]], [-2.0])           # no doStep: only the feed-through output may change
+after_set = outputs(fmu, vr)
+emit({"init": init, "after_set": after_set, "messages": messages,
+      "hash": fmu.getString([vr["physics_hash"]])[0].decode(),
+      "cosim": sys.modules["cosim"].__file__, "unzip": str(fmu.unzipDirectory)})
+''', {"fmu": str(toy_fmu), "params": params})
+    p = {**DEFAULTS, **params}
+    assert result["init"] == reference_outputs(p["x0"], p["v0"], p["force"], p)
+    assert result["after_set"] == reference_outputs(p["x0"], p["v0"], -2.0, p)
+    assert result["messages"] == []
+    assert len(result["hash"]) == 64
+    assert Path(result["cosim"]).is_relative_to(Path(result["unzip"]) / "resources")
+
+
+def test_state_get_set_and_serialize_round_trip(toy_fmu):
+    result = run_isolated(FMPY_HARNESS + r'''
+fmu, vr, _ = open_fmu(PAYLOAD["fmu"], "a", {"mass": 3.0})
+fmu.exitInitializationMode()
+run(fmu, vr, 2)                       # mid sample-and-hold period: counter and held force matter
+state = fmu.getFMUstate()
+blob = fmu.serializeFMUstate(state)
+first = run(fmu, vr, 7, t0=2e-3)
+fmu.setFMUstate(state)
+again = run(fmu, vr, 7, t0=2e-3)
+other, vr_b, _ = open_fmu(PAYLOAD["fmu"], "b", {"mass": 9.0})   # different parameters
+other.exitInitializationMode()
+other.setFMUstate(other.deSerializeFMUstate(blob))
+restored = run(other, vr_b, 7, t0=2e-3)
+emit({"first": first, "again": again, "restored": restored, "size": len(blob)})
+''', {"fmu": str(toy_fmu)})
+    assert result["again"] == result["first"]
+    assert result["restored"] == result["first"]
+    assert len(set(map(tuple, result["first"]))) == 7
+
+
+@pytest.mark.parametrize("mass, shown", [(-1.0, "-1.0"), (math.nan, "nan")])
+def test_bad_parameter_fails_initialization_with_logged_reason(toy_fmu, mass, shown):
+    result = run_isolated(FMPY_HARNESS + r'''
+fmu, vr, messages = open_fmu(PAYLOAD["fmu"], "toy", {"mass": PAYLOAD["mass"]})
+try:
+    fmu.exitInitializationMode()
+    error = None
+except Exception as exc:                      # fmpy raises FMICallException on fmi2Fatal
+    error = str(exc)
+emit({"error": error, "messages": messages})  # no further FMI calls after fmi2Fatal
+''', {"fmu": str(toy_fmu), "mass": mass})
+    assert "fmi2ExitInitializationMode failed with status 4" in result["error"]
+    errors = [text for status, _, text in result["messages"] if status == 3]
+    assert len(errors) == 1 and "'mass'" in errors[0] and f"= {shown} kg" in errors[0]
+
+
+def test_host_cosim_shadows_the_fmu_copy(toy_fmu):
+    """Evidence: a process that imported cosim first runs the FMU on that copy (and is warned)."""
+    result = run_isolated(f"sys.path.insert(0, {str(ROOT)!r})\nimport cosim.fmi_support\n" + FMPY_HARNESS + r'''
+fmu, vr, messages = open_fmu(PAYLOAD["fmu"], "toy")
+fmu.exitInitializationMode()
+emit({"messages": messages, "cosim": sys.modules["cosim"].__file__})
+''', {"fmu": str(toy_fmu)})
+    assert Path(result["cosim"]) == ROOT / "cosim" / "__init__.py"
+    warnings = [text for status, _, text in result["messages"] if status == 1]
+    assert len(warnings) == 1 and "another 'cosim'" in warnings[0]
+
+
+def test_libcosim_serial_stepping(toy_fmu):
+    n_steps = 25
+    result = run_isolated(r'''
+import os, sys, threading
+os.sched_setaffinity(0, {0})      # one CPU before libcosimc loads: no parallel worker pool
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimObserver import CosimObserver
+from libcosimpy.CosimSlave import CosimLocalSlave
+log_output_level(CosimLogLevel.ERROR)
+execution = CosimExecution.from_step_size(1_000_000)          # fixed-step algorithm, 1 ms [ns]
+index = execution.add_local_slave(CosimLocalSlave(fmu_path=PAYLOAD["fmu"], instance_name="toy"))
+observer = CosimObserver.create_last_value()
+execution.add_observer(observer)
+vr = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
+execution.real_initial_value(index, vr["mass"], 3.0)
+execution.real_initial_value(index, vr["force"], 1.0)
+toy = sys.modules["toy_fmu"].Toy                                # the FMU's class lives in this interpreter
+threads, advance = set(), toy.advance
+def traced(self, t, h):
+    threads.add(threading.get_native_id())
+    return advance(self, t, h)
+toy.advance = traced
+ok = execution.step(PAYLOAD["n"])
+emit({"ok": ok, "time": execution.status().current_time, "threads": len(threads),
+      "main": threading.get_native_id() in threads,
+      "out": observer.last_real_values(index, [vr["position"], vr["accel_demand"]]),
+      "hash": [s.decode() for s in observer.last_string_values(index, [vr["physics_hash"]])],
+      "cosim": sys.modules["cosim"].__file__})
+''', {"fmu": str(toy_fmu), "n": n_steps})
+    assert result["ok"] and result["time"] == n_steps * 1_000_000
+    assert result["threads"] == 1 and not result["main"]   # one libcosim thread, not Python's main thread
+    assert len(result["hash"][0]) == 64 and "libcosim_" in result["cosim"]
+    # reference: the same slave class run directly (no FMU) in this process
+    sys.path.insert(0, str(TOY.parent))
+    try:
+        from toy_fmu import Toy
+    finally:
+        sys.path.remove(str(TOY.parent))
+        sys.modules.pop("toy_fmu", None)
+    ref = Toy(instance_name="ref")
+    ref.mass, ref.force = 3.0, 1.0
+    ref.exit_initialization_mode()
+    for i in range(n_steps):
+        ref.do_step(i * 1e-3, 1e-3)
+    refs = {v.name: vr for vr, v in ref.vars.items()}
+    expected = ref.get_real([refs["position"], refs["accel_demand"]])
+    assert result["out"] == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
+# ---------------------------------------------------------------- in-process units
+def test_rk4_is_fourth_order():
+    def decay(t, x, rate):
+        return -rate * x
+    errors = [abs(rk4_substeps(decay, 0.0, np.array([1.0]), 1.0, n, 2.0)[0] - math.exp(-2.0)) for n in (16, 32)]
+    assert math.log2(errors[0] / errors[1]) == pytest.approx(4.0, abs=0.15)
+
+
+def test_registration_rules():
+    class Bad(TvcSlave):
+        def update_outputs(self):
+            pass
+
+        def advance(self, current_time, step_size):
+            return True
+
+    slave = Bad(instance_name="bad")
+    slave.a = slave.y = 0.0
+    with pytest.raises(TypeError, match="UnitReal"):
+        slave.register_variable(Real("a", causality=Fmi2Causality.input, variability=Fmi2Variability.continuous))
+    out = dict(causality=Fmi2Causality.output, variability=Fmi2Variability.continuous)
+    with pytest.raises(ValueError, match="depends_on"):
+        slave.register_variable(UnitReal("y", "m", **out))
+    slave.register_variable(UnitReal("y", "m", **out), depends_on=("nope",))
+    with pytest.raises(ValueError, match="not inputs"):
+        slave.to_xml()
+    assert si_exponents("kg.m2/s2") == {"kg": 1, "m": 2, "s": -2}
+    with pytest.raises(ValueError):
+        si_exponents("furlong")
+
+
+def test_physics_hash_is_content_and_path_based(tmp_path):
+    files = {"cosim/__init__.py": b"x = 1\n", "cosim/fmi_support.py": b"y = 2\n",
+             "cosim/physics/a.py": b"z = 3\n", "cosim/catalog/motor.toml": b"k = 4\n",
+             "cosim/reference/skip.py": b"not shipped\n"}
+    for rel, data in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_bytes(data)
+    digest = physics_hash(tmp_path)
+    (tmp_path / "cosim/physics/a.py").write_bytes(b"z = 3\r\n")
+    (tmp_path / "cosim/reference/skip.py").write_bytes(b"changed\n")
+    (tmp_path / "cosim/physics/__pycache__").mkdir()
+    (tmp_path / "cosim/physics/__pycache__/a.cpython-311.pyc").write_bytes(b"\0")
+    assert physics_hash(tmp_path) == digest
+    (tmp_path / "cosim/catalog/motor.toml").write_bytes(b"k = 5\n")
+    assert physics_hash(tmp_path) != digest
+
+
+def test_build_rejects_clashing_module_names(tmp_path):
+    with pytest.raises(ValueError, match="unique"):
+        build_fmus(tmp_path, {"a": "fmus/a/x_fmu.py", "b": "fmus/b/x_fmu.py"})
