@@ -1,4 +1,4 @@
-"""Command line: ``tvc-cosim paper | linearize``."""
+"""Command line: ``tvc-cosim paper | linearize | build | run | validate``."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -98,6 +99,101 @@ def cmd_linearize(args) -> int:
     return 0
 
 
+DEFAULT_BUILD_DIR = "build"
+
+
+def ensure_built(out_dir: str) -> Path:
+    """Build the FMUs and tvc_paper.ssp into ``out_dir`` unless they are there and current."""
+    from cosim.build import build_all, check_stamps
+    out = Path(out_dir)
+    ssp = out / "tvc_paper.ssp"
+    fmus = [out / f"{name}.fmu" for name in ("spacecraft", "gimbal_motor", "controller")]
+    if not ssp.exists() or not all(f.exists() for f in fmus) or check_stamps(fmus):
+        build_all(out)
+    return ssp
+
+
+def cmd_build(args) -> int:
+    from cosim.build import build_all
+    for name, path in build_all(args.out).items():
+        print(f"wrote {path}")
+    return 0
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``comp.var=value`` strings to a dict; numbers become floats."""
+    values = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or "." not in key:
+            raise SystemExit(f"--set expects component.variable=value, got {item!r}")
+        try:
+            values[key] = float(text)
+        except ValueError:
+            values[key] = text
+    return values
+
+
+def cmd_run(args) -> int:
+    from cosim.build import check_stamps
+    from cosim.master import SimulationError, SystemValidationError, read_system, simulate
+    from cosim.systems import trajectory
+
+    path = args.system or ensure_built(DEFAULT_BUILD_DIR)
+    try:
+        system = read_system(path)
+        stale = check_stamps([c.source for c in system.components.values()])
+        if stale:
+            raise SystemValidationError(stale + ["rebuild with: tvc-cosim build"], str(path))
+        result = simulate(system, args.algorithm, stop_time=args.stop, step_size=args.step,
+                          overrides=parse_sets(args.set))
+    except SystemValidationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except SimulationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        if args.out and err.result is not None:
+            err.result.to_csv(args.out)
+            print(f"results up to t = {err.result.t[-1]:.6g} s written to {args.out}", file=sys.stderr)
+        return 1
+    if args.out:
+        result.to_csv(args.out)
+    tr = trajectory(result, system.signals)
+    reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
+               "stop_time_s": float(result.t[-1]), "overrides": parse_sets(args.set),
+               "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the macro grid",
+               "engine": "co-simulation (tvc-cosim master on fmpy)"}
+    if args.json:
+        print(json.dumps({"table2": tr.table2(), "table3": tr.table3(), "reading": reading}, indent=2))
+    else:
+        print(f"{system.name}: {args.algorithm}, h = {result.step_size:g} s, {len(result.t) - 1} steps\n")
+        print(format_tables(tr.table2(), tr.table3()))
+        if args.out:
+            print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from cosim.validate import DEFAULT_STEPS, convergence, plot_convergence
+
+    steps = [float(s) for s in args.steps.split(",")] if args.steps else DEFAULT_STEPS
+    report = convergence(args.system or ensure_built(DEFAULT_BUILD_DIR), steps, args.algorithm, args.stop)
+    if args.plot:
+        report["plot"] = str(plot_convergence(report, args.plot))
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    names = list(report["max_error"])
+    print(f"max |co-simulation - reference| over {report['stop_time_s']:g} s, {report['algorithm']}")
+    print(f"{'h [ms]':>8s} " + " ".join(f"{n + ' [' + report['units'][n] + ']':>16s}" for n in names))
+    for i, h in enumerate(report["steps_s"]):
+        print(f"{h * 1e3:8.3g} " + " ".join(f"{report['max_error'][n][i]:16.3e}" for n in names))
+    print(f"{'order':>8s} " + " ".join(f"{report['order'][n]:16.2f}" for n in names))
+    if args.plot:
+        print(f"wrote {report['plot']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from cosim.scenario import READINGS
 
@@ -114,6 +210,31 @@ def build_parser() -> argparse.ArgumentParser:
     lin = sub.add_parser("linearize", help="Eq 10 A and B by the paper's formulas and numerically")
     lin.add_argument("--json", action="store_true")
     lin.set_defaults(func=cmd_linearize)
+
+    build = sub.add_parser("build", help="build the three FMUs and tvc_paper.ssp")
+    build.add_argument("--out", default=DEFAULT_BUILD_DIR, help="output folder (default: build)")
+    build.set_defaults(func=cmd_build)
+
+    from cosim.master import ALGORITHMS
+    run = sub.add_parser("run", help="co-simulate a system (default: the paper scenario)")
+    run.add_argument("system", nargs="?", help=".ssp archive or .ssd file (default: build/tvc_paper.ssp)")
+    run.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
+    run.add_argument("--step", type=float, help="macro step [s] (default: the system's)")
+    run.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel")
+    run.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
+                     help="override a parameter or set an input (repeatable)")
+    run.add_argument("--out", metavar="CSV", help="write every recorded output to CSV")
+    run.add_argument("--json", action="store_true")
+    run.set_defaults(func=cmd_run)
+
+    val = sub.add_parser("validate", help="co-simulation against the monolithic reference, by macro step")
+    val.add_argument("system", nargs="?", help="the paper system (default: build/tvc_paper.ssp)")
+    val.add_argument("--steps", help="comma-separated macro steps [s] (default: 0.01,0.005,0.002,0.001,0.0005)")
+    val.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel")
+    val.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
+    val.add_argument("--plot", metavar="PNG", default="validate.png", help="log-log error plot (default: validate.png)")
+    val.add_argument("--json", action="store_true")
+    val.set_defaults(func=cmd_validate)
     return parser
 
 

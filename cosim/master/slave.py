@@ -1,0 +1,155 @@
+"""One FMU instance driven through fmpy's ``FMU2Slave``, with its log captured.
+
+Lifecycle, always in this order: ``instantiate`` -> ``set_start_values`` ->
+``enter_initialization`` -> (parameter values from other FMUs) -> ``exit_initialization`` ->
+``do_step``/``get``/``set`` ... -> ``close``. ``close`` is safe to call on every exit path; after an
+fmi2Fatal the instance is not called again (FMI 2.0, section 2.1.3).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+
+FATAL = 4
+_STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+class FmuCallError(RuntimeError):
+    """An FMI call returned error, discard or fatal: names the function, status and instance."""
+
+    def __init__(self, function: str, status: int, instance: str, log: list[str]):
+        self.function, self.status, self.instance, self.log = function, status, instance, log
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        super().__init__(f"{function} returned {label} in {instance!r}")
+
+
+class FmuSlave:
+    """An FMU instance; variables are addressed by name, values are floats (Real only)."""
+
+    def __init__(self, name: str, fmu_path: str | Path, model_description=None):
+        self.name = name
+        self.path = Path(fmu_path)
+        self.md = model_description or read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.log: list[str] = []
+        self._unzipped = Path(tempfile.mkdtemp(prefix=f"tvc_{name}_"))
+        extract(str(self.path), str(self._unzipped))
+        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self._unzipped),
+                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self._instantiated = False
+        self._fatal = False
+        self._initialized = False
+        self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
+
+    # -- logging -------------------------------------------------------------------------
+    def _logger(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {text}")
+
+    def _call(self, function: str, *args):
+        try:
+            return getattr(self._fmu, function)(*args)
+        except FMICallException as err:
+            self._fatal = self._fatal or err.status >= FATAL
+            raise FmuCallError(err.function, err.status, self.name, self.log) from None
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def instantiate(self, start_time: float, stop_time: float | None) -> None:
+        """fmi2Instantiate (logging on, messages captured in ``log``) and fmi2SetupExperiment."""
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._instantiated = True
+        self._call("setupExperiment", None, start_time, stop_time)
+
+    def set_start_values(self, values: dict) -> None:
+        """Set parameters and start values by name (Real, Integer, Boolean, String)."""
+        for name, value in values.items():
+            v = self.variables[name]
+            setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean",
+                      "String": "setString", "Enumeration": "setInteger"}[v.type]
+            self._call(setter, [v.valueReference], [value])
+
+    def enter_initialization(self) -> None:
+        self._call("enterInitializationMode")
+
+    def exit_initialization(self) -> None:
+        self._call("exitInitializationMode")
+        self._initialized = True
+
+    def close(self) -> None:
+        """fmi2Terminate and fmi2FreeInstance unless the instance is dead; remove the extraction."""
+        try:
+            if self._instantiated and not self._fatal:
+                try:
+                    if self._initialized:
+                        self._fmu.terminate()
+                except FMICallException:
+                    pass
+                self._fmu.freeInstance()
+        finally:
+            self._instantiated = False
+            shutil.rmtree(self._unzipped, ignore_errors=True)
+
+    # -- values --------------------------------------------------------------------------
+    def references(self, names) -> list[int]:
+        return [self.variables[n].valueReference for n in names]
+
+    def make_reader(self, names):
+        """A function returning the Real values of ``names`` as a numpy array (preallocated call)."""
+        n = len(names)
+        vr = (ctypes.c_uint * n)(*self.references(names))
+        values = (ctypes.c_double * n)()
+        get = self._fmu.fmi2GetReal
+        component = self._fmu.component
+
+        def read() -> np.ndarray:
+            try:
+                get(component, vr, n, values)
+            except FMICallException as err:
+                self._fatal = self._fatal or err.status >= FATAL
+                raise FmuCallError(err.function, err.status, self.name, self.log) from None
+            return np.frombuffer(values, dtype=np.float64, count=n).copy()
+        return read
+
+    def make_writer(self, names):
+        """A function setting the Real values of ``names`` from a sequence."""
+        n = len(names)
+        vr = (ctypes.c_uint * n)(*self.references(names))
+        values = (ctypes.c_double * n)()
+        set_ = self._fmu.fmi2SetReal
+        component = self._fmu.component
+
+        def write(data) -> None:
+            values[:] = [float(x) for x in data]
+            try:
+                set_(component, vr, n, values)
+            except FMICallException as err:
+                self._fatal = self._fatal or err.status >= FATAL
+                raise FmuCallError(err.function, err.status, self.name, self.log) from None
+        return write
+
+    def get_real(self, names) -> list[float]:
+        return self._call("getReal", self.references(names))
+
+    def do_step(self, t: float, h: float) -> None:
+        self._call("doStep", t, h)
+
+    def get_state(self):
+        return self._call("getFMUstate")
+
+    def set_state(self, state) -> None:
+        self._call("setFMUstate", state)
+
+    def free_state(self, state) -> None:
+        self._call("freeFMUstate", state)

@@ -1,0 +1,212 @@
+"""The co-simulation master on the real paper FMUs: algorithms, time, libcosim, bad input."""
+
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.build import run_isolated
+from cosim.master import (AlgebraicLoopError, SimulationError, SystemValidationError, read_system,
+                          simulate, write_ssd)
+from cosim.master.system import Component, Connection, Connector, System
+
+LIBCOSIM_RUN = """
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import log_output_level, CosimLogLevel
+from libcosimpy.CosimObserver import CosimObserver
+log_output_level(CosimLogLevel.ERROR)
+ex = CosimExecution.from_ssp_file(PAYLOAD["ssd_dir"])
+observer = CosimObserver.create_last_value()
+ex.add_observer(observer)
+index = ex.slave_index_from_instance_name("spacecraft")
+refs = {v.name.decode(): v.reference for v in ex.slave_variables(index)}
+names = PAYLOAD["names"]
+rows = []
+for _ in range(PAYLOAD["steps"]):
+    ex.step(1)
+    rows.append(list(observer.last_real_values(index, [refs[n] for n in names])))
+emit(rows)
+"""
+NAMES = ["phi", "theta", "beta", "beta_dot", "delta_FT"]
+
+
+@pytest.fixture(scope="module")
+def paper(paper_build):
+    return read_system(paper_build / "tvc_paper.ssp", extract_dir=paper_build / "ssp")
+
+
+def spacecraft_rows(result):
+    return np.column_stack([result[f"spacecraft.{n}"][1:] for n in NAMES])
+
+
+def run_libcosim(paper, ssp_dir: Path, step: float, stop: float = 1.0) -> np.ndarray:
+    """libcosim (libcosimpy, numWorkerThreads 0) on the shipped system at ``step``, in a clean process."""
+    paper.step_size = step
+    ssd = write_ssd(paper, ssp_dir / f"SystemStructure_{step * 1e6:.0f}us.ssd")
+    steps = int(round(stop / step))
+    return np.array(run_isolated(LIBCOSIM_RUN, {"ssd_dir": str(ssd), "names": NAMES, "steps": steps}))
+
+
+@pytest.fixture(scope="module")
+def libcosim_rows(paper, paper_build):
+    return {h: run_libcosim(paper, paper_build / "ssp", h) for h in (2e-3, 1e-3)}
+
+
+def test_jacobi_reproduces_libcosim(paper, libcosim_rows):
+    ours = spacecraft_rows(simulate(paper, "jacobi", stop_time=1.0, step_size=1e-3))
+    theirs = libcosim_rows[1e-3]
+    assert np.max(np.abs(ours - theirs) / np.max(np.abs(theirs), axis=0)) < 1e-9
+
+
+def test_gauss_seidel_agrees_with_libcosim_within_order_h(paper, libcosim_rows):
+    """Both schemes converge to the same solution; their gap shrinks in proportion to h."""
+    gaps = {}
+    for h, theirs in libcosim_rows.items():
+        ours = spacecraft_rows(simulate(paper, "gauss-seidel", stop_time=1.0, step_size=h))
+        gaps[h] = np.max(np.abs(ours - theirs) / np.max(np.abs(theirs), axis=0))
+    assert gaps[1e-3] < 0.05
+    assert 1.6 < gaps[2e-3] / gaps[1e-3] < 2.5
+
+
+def test_time_counts_in_whole_steps_and_hits_stop_time(paper):
+    result = simulate(paper, "gauss-seidel", stop_time=0.3, step_size=0.1)
+    assert result.t.tolist() == [0.0, 0.1, 0.2, 3 * 0.1]
+    long = simulate(paper, "jacobi", stop_time=0.7, step_size=1e-3)
+    assert np.array_equal(long.t, np.arange(701) * 1e-3)     # t_k = k h, not a running sum
+    assert result["spacecraft.phi"][0] == 0.0                # t0 recorded before the first step
+
+
+def test_initial_values_propagated_before_the_first_step(paper):
+    result = simulate(paper, "jacobi", stop_time=0.002, step_size=1e-3)
+    # the controller sees the couple-free start state: no command, and the wheels start at -0.2 N.m
+    assert result["controller.V_cmd"][0] == 0.0
+    assert result["controller.tau_ry"][0] == pytest.approx(0.2 * np.tanh(10 * 12.64 / 6))
+    assert result["spacecraft.omega_z"][0] == 6.0
+
+
+def test_iterative_step_converges_and_is_more_accurate(paper):
+    from cosim.reference.monolithic import simulate_reference
+    from cosim.scenario import paper_scenario
+    from dataclasses import replace
+    h, T = 4e-3, 2.0
+    reference = simulate_reference(replace(paper_scenario(), T_b=T), t_eval=np.arange(501) * h)
+    errors = {}
+    for algorithm in ("gauss-seidel", "iterative"):
+        result = simulate(paper, algorithm, stop_time=T, step_size=h)
+        errors[algorithm] = np.max(np.abs(result["spacecraft.delta_FT"] - reference["delta_FT"]))
+        if algorithm == "iterative":
+            assert result.iterations.max() <= 20 and result.iterations.min() >= 2
+    assert errors["iterative"] < 0.2 * errors["gauss-seidel"]
+
+
+def test_parameter_link_sets_drive_inertia_from_the_motor(paper):
+    """The motor's J_reflected = J_rotor N_g^2 reaches the spacecraft's J_drive at initialization."""
+    import copy
+    J_rotor = 1e-3                                         # 61x the catalog rotor: J_drive = 0.1
+    linked = simulate(paper, stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor})
+    unlinked = copy.deepcopy(paper)
+    unlinked.parameter_links = []
+    explicit = simulate(unlinked, stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor,
+                                                            "spacecraft.J_drive": J_rotor * 10.0 ** 2})
+    stale = simulate(unlinked, stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor})
+    assert np.array_equal(linked["spacecraft.beta"], explicit["spacecraft.beta"])
+    assert not np.allclose(linked["spacecraft.beta"], stale["spacecraft.beta"], rtol=1e-3)
+
+
+# ------------------------------------------------------------------------------------- bad input
+
+def faulty_system(paper_build, **parameters):
+    faulty = Component("faulty", paper_build / "faulty.fmu", parameters=dict(parameters))
+    faulty.connectors = {"u": Connector("u", "input", unit="N.m"), "y_lag": Connector("y_lag", "output", unit="N.m")}
+    return System("faulty", paper_build / "faulty.ssd", {"faulty": faulty}, [], stop_time=1.0, step_size=0.01)
+
+
+def test_every_problem_is_listed_at_once(paper_build, tmp_path):
+    shutil.copy(paper_build / "faulty.fmu", tmp_path)
+    a = Component("a", tmp_path / "faulty.fmu", parameters={"gain": 2.0, "no_such_parameter": 1.0})
+    a.connectors = {"y_lag": Connector("y_lag", "output", unit="N.m"), "u": Connector("u", "output")}
+    missing = Component("ghost", tmp_path / "ghost.fmu")
+    spacecraft = Component("spacecraft", tmp_path / "spacecraft.fmu")
+    shutil.copy(paper_build / "spacecraft.fmu", tmp_path)
+    system = System("bad", tmp_path / "bad.ssd", {"a": a, "ghost": missing, "spacecraft": spacecraft},
+                    [Connection("spacecraft", "beta", "a", "u"),           # rad -> N.m
+                     Connection("a", "y_lag", "spacecraft", "nope"),       # unknown connector
+                     Connection("a", "u", "spacecraft", "M_ox")],          # input used as a source
+                    stop_time=1.0, step_size=0.1)
+    write_ssd(system, tmp_path / "bad.ssd")
+    with pytest.raises(SystemValidationError) as err:
+        simulate(read_system(tmp_path / "bad.ssd"))
+    text = "\n".join(err.value.problems)
+    assert "FMU not found" in text and "ghost.fmu" in text
+    assert "unit mismatch 'rad' -> 'N.m'" in text
+    assert "'spacecraft' has no variable 'nope'" in text
+    assert "connector 'u' has kind 'output' but the FMU declares causality 'input'" in text
+    assert "parameter 'no_such_parameter' is not a variable" in text
+    assert "input spacecraft.tau_rx is neither connected nor set" in text
+    assert len(err.value.problems) >= 6
+
+
+def test_malformed_xml_and_missing_system(tmp_path):
+    (tmp_path / "broken.ssd").write_text("<ssd:SystemStructureDescription")
+    with pytest.raises(SystemValidationError, match="malformed XML"):
+        read_system(tmp_path / "broken.ssd")
+    with pytest.raises(SystemValidationError, match="not found"):
+        read_system(tmp_path / "nothing.ssp")
+    (tmp_path / "junk.ssp").write_bytes(b"not a zip")
+    with pytest.raises(SystemValidationError, match="not an SSP"):
+        read_system(tmp_path / "junk.ssp")
+
+
+def test_misnamed_override_is_named(paper):
+    with pytest.raises(SystemValidationError, match="component 'spacecraft' has no variable 'm_sc'"):
+        simulate(paper, stop_time=0.01, overrides={"spacecraft.m_sc": 1.0})
+
+
+def test_nan_output_names_component_variable_and_time(paper_build, monkeypatch, tmp_path):
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    with pytest.raises(SimulationError) as err:
+        simulate(faulty_system(paper_build, t_nan=0.5), overrides={"faulty.u": 1.0})
+    e = err.value
+    assert (e.component, e.variable) == ("faulty", "y_lag") and e.time == pytest.approx(0.51)
+    assert len(e.result.t) == 51 and np.all(np.isfinite(e.result["faulty.y_lag"]))
+    assert not list(tmp_path.glob("tvc_faulty_*"))            # the FMU was freed and removed
+
+
+@pytest.mark.parametrize("kind, status", [("t_discard", "discard"), ("t_fatal", "fatal")])
+def test_fmu_failing_mid_run_keeps_the_results(paper_build, kind, status, monkeypatch, tmp_path):
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    with pytest.raises(SimulationError) as err:
+        simulate(faulty_system(paper_build, **{kind: 0.305}), overrides={"faulty.u": 1.0})
+    e = err.value                       # the step from 0.30 to 0.31 s fails
+    assert e.component == "faulty" and e.time == pytest.approx(0.30)
+    assert status in str(e) and "fmi2DoStep" in str(e)
+    assert len(e.result.t) == 31
+    assert e.result["faulty.y_lag"][-1] == pytest.approx(1 - 0.99 ** 30)
+    expected = "deliberate exception" if kind == "t_fatal" else "deliberate discard"
+    assert any(expected in line for line in e.fmu_log) and expected in str(e)
+    assert not list(tmp_path.glob("tvc_faulty_*"))
+
+
+def test_algebraic_loop_is_detected(paper_build, tmp_path):
+    components = {}
+    for name in ("a", "b"):
+        c = Component(name, paper_build / "faulty.fmu")
+        c.connectors = {"u": Connector("u", "input"), "y_direct": Connector("y_direct", "output")}
+        components[name] = c
+    system = System("loop", tmp_path / "loop.ssd", components,
+                    [Connection("a", "y_direct", "b", "u"), Connection("b", "y_direct", "a", "u")],
+                    stop_time=0.1, step_size=0.01)
+    with pytest.raises(AlgebraicLoopError, match=r"a\.y_direct -> b\.y_direct -> a\.y_direct|b\.y_direct -> a\.y_direct -> b\.y_direct"):
+        simulate(system)
+
+
+def test_ssp_written_by_build_is_what_libcosim_reads(paper_build):
+    with zipfile.ZipFile(paper_build / "tvc_paper.ssp") as archive:
+        assert sorted(archive.namelist()) == ["SystemStructure.ssd", "controller.fmu", "gimbal_motor.fmu",
+                                              "spacecraft.fmu"]
+        ssd = archive.read("SystemStructure.ssd").decode()
+    assert "<ssd:SystemStructureDescription" in ssd and "<ssv:Parameter name=\"m_s\">" in ssd
+    assert 'numWorkerThreads="0"' in ssd and "<osp:FixedStepAlgorithm" in ssd
+    assert "spacecraft.m_s" not in ssd                          # names relative to their component
