@@ -1,0 +1,189 @@
+"""Build the C gearmotor FMU ``vendor_motor.fmu`` from ``fmus/vendor_motor_c``.
+
+The FMU is a source FMU (modelDescription.xml + sources/) plus a platform binary compiled here
+with the C compiler against the FMI 2.0 headers that fmpy ships (``fmpy/c-code``). It needs only
+Python, fmpy and a C compiler (gcc, or ``$CC``); no pythonfmu, no cmake. fmpy's own CMake route
+(:func:`fmpy.build.build_platform_binary`) is available as ``method="cmake"`` where cmake is
+installed. See docs/fmus/vendor_motor_c.md.
+
+Usage: ``python -m cosim.vendor_build OUT_DIR`` or :func:`build_vendor_motor`.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+#: Repository root (the directory holding the ``cosim`` package).
+ROOT = Path(__file__).resolve().parents[1]
+#: The vendor FMU's source tree: modelDescription.xml and sources/.
+SOURCE_DIR = ROOT / "fmus" / "vendor_motor_c"
+#: Name of the FMU file written by :func:`build_vendor_motor`.
+FMU_NAME = "vendor_motor.fmu"
+
+#: Compiler flags of the gcc route (warnings on; -Werror is left to the tests, see ``strict``).
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
+          "-Wall", "-Wextra", "-Wpedantic")
+_GUID_DEFINE = re.compile(r'#define\s+VM_GUID\s+"([^"]+)"')
+
+
+class VendorBuildError(RuntimeError):
+    """The vendor FMU could not be built; the message says why (compiler output included)."""
+
+
+def fmi2_include_dir() -> Path:
+    """Directory holding fmpy's FMI 2.0 headers (fmi2Functions.h and friends)."""
+    import fmpy
+
+    include = Path(fmpy.__file__).parent / "c-code"
+    if not (include / "fmi2Functions.h").is_file():
+        raise VendorBuildError(f"fmpy at {include.parent} ships no FMI 2.0 headers (c-code/fmi2Functions.h)")
+    return include
+
+
+def read_identity(source_dir: Path = SOURCE_DIR) -> tuple[str, str, list[str]]:
+    """Return (modelIdentifier, guid, source files) of the CoSimulation interface in the XML.
+
+    Raises VendorBuildError if the C sources define a different GUID than the XML.
+    """
+    source_dir = Path(source_dir)
+    root = ElementTree.parse(source_dir / "modelDescription.xml").getroot()
+    cosim = root.find("CoSimulation")
+    if cosim is None:
+        raise VendorBuildError("modelDescription.xml has no CoSimulation element")
+    identifier, guid = cosim.get("modelIdentifier"), root.get("guid")
+    sources = [f.get("name") for f in cosim.findall("SourceFiles/File")]
+    if not identifier or not guid or not sources:
+        raise VendorBuildError("modelDescription.xml lacks modelIdentifier, guid or SourceFiles")
+    defined = set()
+    for path in sorted((source_dir / "sources").glob("*.c")):
+        defined.update(_GUID_DEFINE.findall(path.read_text(encoding="utf-8")))
+    if defined != {guid}:
+        raise VendorBuildError(f"GUID mismatch: modelDescription.xml has {guid}, the C sources define "
+                               f"{sorted(defined) or 'none'}")
+    return identifier, guid, sources
+
+
+def _binary_dir() -> tuple[str, str]:
+    """FMI 2.0 binaries folder and shared-library suffix of this platform."""
+    import fmpy
+
+    suffix = {"linux64": ".so", "darwin64": ".dylib", "win64": ".dll", "win32": ".dll"}.get(fmpy.platform)
+    if suffix is None:
+        raise VendorBuildError(f"unsupported platform {fmpy.platform!r}")
+    return fmpy.platform, suffix
+
+
+def compile_binary(source_dir: Path, output: Path, cc: str | None = None,
+                   strict: bool = False) -> str:
+    """Compile ``source_dir/sources`` into the shared library ``output`` with gcc (or ``$CC``).
+
+    Returns the compiler's diagnostics (empty when clean). ``strict`` adds ``-Werror``.
+    """
+    _, sources = read_identity(source_dir)[1:]
+    cc = cc or os.environ.get("CC") or "gcc"
+    if shutil.which(cc) is None:
+        raise VendorBuildError(f"C compiler {cc!r} not found (install gcc or set CC)")
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    src = Path(source_dir) / "sources"
+    command = [cc, *CFLAGS, *(["-Werror"] if strict else []), f"-I{src}", f"-I{fmi2_include_dir()}",
+               *[str(src / name) for name in sources], "-o", str(output), "-lm"]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise VendorBuildError(f"compilation failed ({' '.join(command)}):\n{result.stderr}")
+    return (result.stdout + result.stderr).strip()
+
+
+def _stage(source_dir: Path, stage: Path) -> None:
+    shutil.copy2(source_dir / "modelDescription.xml", stage / "modelDescription.xml")
+    (stage / "sources").mkdir()
+    for path in sorted((source_dir / "sources").iterdir()):
+        if path.suffix in (".c", ".h"):
+            shutil.copy2(path, stage / "sources" / path.name)
+
+
+def _zip(stage: Path, fmu: Path) -> None:
+    tmp = fmu.with_suffix(".fmu.part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+            archive.write(path, path.relative_to(stage).as_posix())
+    os.replace(tmp, fmu)
+
+
+def build_vendor_motor(out_dir: str | Path, method: str = "gcc", cc: str | None = None,
+                       source_dir: str | Path = SOURCE_DIR) -> Path:
+    """Build ``out_dir/vendor_motor.fmu`` (sources + binary for this platform) and return its path.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder, created if needed.
+    method : {"gcc", "cmake"}
+        ``"gcc"``: one direct compiler call (:func:`compile_binary`), Linux/macOS.
+        ``"cmake"``: fmpy's ``build_platform_binary`` (needs cmake and a toolchain it finds).
+    cc : str, optional
+        C compiler for the gcc route (default ``$CC`` or ``gcc``).
+    """
+    source_dir, out_dir = Path(source_dir), Path(out_dir)
+    identifier, _, _ = read_identity(source_dir)
+    platform, suffix = _binary_dir()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fmu = out_dir / FMU_NAME
+    with tempfile.TemporaryDirectory(prefix="vendor_motor_") as tmp:
+        stage = Path(tmp) / "fmu"
+        stage.mkdir()
+        _stage(source_dir, stage)
+        if method == "gcc":
+            compile_binary(stage, stage / "binaries" / platform / f"{identifier}{suffix}", cc=cc)
+        elif method == "cmake":
+            _cmake_binary(stage, Path(tmp) / "build")
+        else:
+            raise ValueError(f"method must be 'gcc' or 'cmake', not {method!r}")
+        binary = stage / "binaries" / platform / f"{identifier}{suffix}"
+        if not binary.is_file():
+            raise VendorBuildError(f"the build produced no {binary.relative_to(stage)}")
+        _zip(stage, fmu)
+    return fmu
+
+
+def _cmake_binary(stage: Path, build_dir: Path) -> None:
+    """fmpy's CMake route (its CMakeLists adds fmpy/c-code to the include path; it does not link
+    libm, so that is added here)."""
+    from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None:
+        raise VendorBuildError("cmake not found: use method='gcc'")
+    build_dir.mkdir()
+    options = {} if sys.platform == "win32" else {"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"}
+    try:
+        build_platform_binary(stage, build_dir=build_dir, cmake_options=options)
+    except (subprocess.CalledProcessError, OSError) as err:
+        raise VendorBuildError(f"fmpy/cmake build failed: {err}") from err
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: ``python -m cosim.vendor_build OUT_DIR [--cmake]``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out_dir", type=Path)
+    parser.add_argument("--cmake", action="store_true", help="use fmpy's CMake route instead of gcc")
+    args = parser.parse_args(argv)
+    try:
+        print(build_vendor_motor(args.out_dir, method="cmake" if args.cmake else "gcc"))
+    except VendorBuildError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
