@@ -106,3 +106,34 @@ def trajectory(result, signals: dict[str, str]) -> Trajectory:
     if "beta_dot" in values and len(result.t) > 2:
         values["beta_ddot"] = np.gradient(values["beta_dot"], result.t)
     return Trajectory(result.t, values)
+
+
+#: How the vendor motor's own variable names map onto the paper system's motor interface.
+VENDOR_CONNECTIONS = {"V_cmd": "u_cmd", "beta_dot": "w_out", "beta": "phi_out", "M_ox": "T_out"}
+VENDOR_SIGNALS = {"V": "u_term", "omega_em": "w_m", "tau_em": "T_m", "current": "i_a", "M_ox": "T_out"}
+
+
+def vendor_motor_system(paper: System, vendor_fmu: str | Path) -> System:
+    """The paper system with the C vendor motor in place of ours: only the description changes
+    (the component's FMU and connectors, the connections and links to it, the signal map)."""
+    import copy
+    system = copy.deepcopy(paper)
+    system.name = "tvc_vendor_motor"
+    motor = Component("gimbal_motor", Path(vendor_fmu))
+    motor.connectors = {**_connectors({"u_cmd": "V", "w_out": "rad/s", "phi_out": "rad"}, "input"),
+                        **_connectors({"T_out": "N.m", "i_a": "A", "w_m": "rad/s", "T_m": "N.m",
+                                       "u_term": "V"}, "output"),
+                        **_connectors({"J_out": "kg.m2"}, "calculatedParameter")}
+    system.components["gimbal_motor"] = motor
+
+    def rename(c: Connection) -> Connection:
+        start = VENDOR_CONNECTIONS.get(c.start_connector, c.start_connector) \
+            if c.start_element == "gimbal_motor" else c.start_connector
+        end = VENDOR_CONNECTIONS.get(c.end_connector, c.end_connector) \
+            if c.end_element == "gimbal_motor" else c.end_connector
+        return Connection(c.start_element, start, c.end_element, end)
+
+    system.connections = [rename(c) for c in paper.connections]
+    system.parameter_links = [Connection("gimbal_motor", "J_out", "spacecraft", "J_drive")]
+    system.signals.update({role: f"gimbal_motor.{name}" for role, name in VENDOR_SIGNALS.items()})
+    return system
