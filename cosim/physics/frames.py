@@ -25,16 +25,6 @@ def rot_x(angle: float) -> np.ndarray:
     return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: skew(a) @ b == cross(a, b)."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (faster than np.cross for single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
 def dcm_from_quaternion(q: np.ndarray) -> np.ndarray:
     """dcm_NB of the unit quaternion q = [q0, q1, q2, q3] (normalised here)."""
     q0, q1, q2, q3 = q / math.sqrt(q @ q)
@@ -45,16 +35,12 @@ def dcm_from_quaternion(q: np.ndarray) -> np.ndarray:
     ])
 
 
-def quaternion_rate(q: np.ndarray, omega_BN_B: np.ndarray) -> np.ndarray:
+def quaternion_rate(q, omega_BN_B) -> tuple[float, float, float, float]:
     """dq/dt = 1/2 q (x) [0, omega_BN_B]  [1/s]."""
     q0, q1, q2, q3 = q
     wx, wy, wz = omega_BN_B
-    return 0.5 * np.array([
-        -q1 * wx - q2 * wy - q3 * wz,
-        q0 * wx + q2 * wz - q3 * wy,
-        q0 * wy + q3 * wx - q1 * wz,
-        q0 * wz + q1 * wy - q2 * wx,
-    ])
+    return (0.5 * (-q1 * wx - q2 * wy - q3 * wz), 0.5 * (q0 * wx + q2 * wz - q3 * wy),
+            0.5 * (q0 * wy + q3 * wx - q1 * wz), 0.5 * (q0 * wz + q1 * wy - q2 * wx))
 
 
 def quaternion_from_euler321(phi: float, theta: float, psi: float) -> np.ndarray:

@@ -36,74 +36,96 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cosim.physics.frames import (cross, dcm_from_quaternion, euler321_from_dcm,
-                                  quaternion_from_euler321, quaternion_rate, rot_x, skew)
+from cosim.physics.frames import (dcm_from_quaternion, euler321_from_dcm, quaternion_from_euler321,
+                                  quaternion_rate, rot_x)
 from cosim.physics.params import InitialState, SpacecraftParams
 
-E_X = np.array([1.0, 0.0, 0.0])
 STATE_NAMES = ("q0", "q1", "q2", "q3", "omega_x", "omega_y", "omega_z", "beta", "beta_dot",
                "h_rx", "h_ry", "dv_z")
 N_STATES = len(STATE_NAMES)
 
 
-class Geometry(NamedTuple):
-    """Body-frame vectors and tensors at one gimbal angle (SI)."""
+Vec = tuple[float, float, float]
+Mat = tuple[Vec, Vec, Vec]
 
-    I_s: np.ndarray      # [kg.m2] body inertia about its C.M.
-    I_n: np.ndarray      # [kg.m2] nozzle inertia about its C.M., body components
-    rho_so: np.ndarray   # [m] body C.M. -> pivot
-    c: np.ndarray        # [m] pivot -> nozzle C.M.
-    r: np.ndarray        # [m] body C.M. -> nozzle C.M.
-    F: np.ndarray        # [N] thrust
-    rho_T: np.ndarray    # [m] nozzle C.M. -> thrust point
-    thrust_axis: np.ndarray  # [-] unit vector of the thrust, body components
+
+def _cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _mv(A: Mat, v: Vec) -> Vec:
+    return tuple(row[0] * v[0] + row[1] * v[1] + row[2] * v[2] for row in A)
+
+
+def _sum(*vectors: Vec) -> Vec:
+    return tuple(map(sum, zip(*vectors)))
+
+
+def _scale(k: float, v: Vec) -> Vec:
+    return (k * v[0], k * v[1], k * v[2])
+
+
+class Geometry(NamedTuple):
+    """Body-frame vectors and tensors at one gimbal angle (SI), as float tuples.
+
+    The dynamics run on plain floats: a 3-vector in numpy costs more to create than to compute.
+    """
+
+    I_s: Mat             # [kg.m2] body inertia about its C.M.
+    I_n: Mat             # [kg.m2] nozzle inertia about its C.M., body components
+    rho_so: Vec          # [m] body C.M. -> pivot
+    c: Vec               # [m] pivot -> nozzle C.M.
+    r: Vec               # [m] body C.M. -> nozzle C.M.
+    F: Vec               # [N] thrust
+    rho_T: Vec           # [m] nozzle C.M. -> thrust point
+    thrust_axis: Vec     # [-] unit vector of the thrust, body components
 
 
 def geometry(beta: float, p: SpacecraftParams) -> Geometry:
-    """Eq 8 geometry at gimbal angle ``beta`` [rad], in body components."""
-    dcm_BG = rot_x(beta)
-    thrust_axis = dcm_BG[:, 2]
-    I_n = dcm_BG @ np.diag([p.I_n2, p.I_n2, p.I_n1]) @ dcm_BG.T
-    rho_so = np.array([p.x_s, p.y_s, -p.z_s])
-    c = -p.z_n * thrust_axis
-    return Geometry(np.diag([p.I_s2, p.I_s2, p.I_s1]), I_n, rho_so, c, rho_so + c,
-                    p.F_T * thrust_axis, dcm_BG @ np.asarray(p.rho_nT, dtype=float), thrust_axis)
+    """Eq 8 geometry at gimbal angle ``beta`` [rad], in body components (dcm_BG = rot_x(beta))."""
+    c, s = math.cos(beta), math.sin(beta)
+    thrust_axis = (0.0, -s, c)                           # nozzle z axis, rot_x(beta)[:, 2]
+    a, b = p.I_n2, p.I_n1                                # rot_x(beta) diag(a, a, b) rot_x(beta)^T
+    I_n = ((a, 0.0, 0.0), (0.0, a * c * c + b * s * s, (a - b) * c * s),
+           (0.0, (a - b) * c * s, a * s * s + b * c * c))
+    I_s = ((p.I_s2, 0.0, 0.0), (0.0, p.I_s2, 0.0), (0.0, 0.0, p.I_s1))
+    rho_so = (p.x_s, p.y_s, -p.z_s)
+    pivot_to_nozzle_cm = _scale(-p.z_n, thrust_axis)
+    tx, ty, tz = p.rho_nT
+    rho_T = (tx, c * ty - s * tz, s * ty + c * tz)       # rot_x(beta) @ rho_nT
+    return Geometry(I_s, I_n, rho_so, pivot_to_nozzle_cm, _sum(rho_so, pivot_to_nozzle_cm),
+                    _scale(p.F_T, thrust_axis), rho_T, thrust_axis)
 
 
-def accelerations(omega_BN_B: np.ndarray, beta: float, beta_dot: float, h_rw_B: np.ndarray,
-                  tau_rw_B: np.ndarray, M_ox: float, p: SpacecraftParams) -> tuple[np.ndarray, float]:
+def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, tau_rw_B: Vec,
+                  M_ox: float, p: SpacecraftParams) -> tuple[Vec, float]:
     """Body angular acceleration [rad/s^2] and gimbal acceleration beta_ddot [rad/s^2].
 
     Solves the 4x4 mass-matrix system of the module docstring. ``h_rw_B`` and ``tau_rw_B`` are
     3-vectors [N.m.s], [N.m] (z components zero for the paper's two wheels).
     """
     g = geometry(beta, p)
-    M = p.M
-    omega_rel = beta_dot * E_X
-    omega_n = omega_BN_B + omega_rel
-    transport = cross(omega_BN_B, omega_rel)           # d/dt of the relative rate seen inertially
-    r_ddot_bias = (cross(omega_BN_B, cross(omega_BN_B, g.rho_so)) + cross(transport, g.c)
-                   + cross(omega_n, cross(omega_n, g.c)))
-    S_r, S_c = skew(g.r), skew(g.c)
+    M, (r, c) = p.M, (g.r, g.c)
+    w = tuple(omega_BN_B)
+    w_n = (w[0] + beta_dot, w[1], w[2])
+    transport = (0.0, beta_dot * w[2], -beta_dot * w[1])   # w x beta_dot e_x: relative rate, inertially
+    r_ddot_bias = _sum(_cross(w, _cross(w, g.rho_so)), _cross(transport, c), _cross(w_n, _cross(w_n, c)))
 
-    mass = np.empty((4, 4))
-    mass[:3, :3] = g.I_s + g.I_n - M * S_r @ S_r
-    mass[:3, 3] = g.I_n @ E_X - M * S_r @ S_c @ E_X
-    mass[3, :3] = mass[:3, 3]
-    e_x_cross_c = cross(E_X, g.c)
-    mass[3, 3] = g.I_n[0, 0] + M * (e_x_cross_c @ e_x_cross_c) + p.J_drive
+    # mass matrix: -M [r x]^2 = M (|r|^2 I - r r^T);  [r x][c x] e_x = r x (c x e_x)
+    r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
+    coupling = _sum(g.I_n[0], _scale(-M, _cross(r, (0.0, c[2], -c[1]))))
+    mass = [[g.I_s[i][j] + g.I_n[i][j] + M * ((r2 if i == j else 0.0) - r[i] * r[j]) for j in range(3)]
+            + [coupling[i]] for i in range(3)]
+    mass.append([*coupling, g.I_n[0][0] + M * (c[1] ** 2 + c[2] ** 2) + p.J_drive])
 
-    I_n_omega_n = g.I_n @ omega_n
-    nozzle_bias = g.I_n @ transport + cross(omega_n, I_n_omega_n)
-    thrust_torque = cross((M / p.m_n) * g.r + g.rho_T, g.F)
-    rhs = np.empty(4)
-    rhs[:3] = (thrust_torque + np.asarray(p.tau_couple_B) + tau_rw_B
-               - cross(omega_BN_B, g.I_s @ omega_BN_B) - nozzle_bias
-               - cross(omega_BN_B, h_rw_B) - M * cross(g.r, r_ddot_bias))
-    rhs[3] = (M_ox + cross((M / p.m_n) * g.c + g.rho_T, g.F)[0]
-              - nozzle_bias[0] - M * cross(g.c, r_ddot_bias)[0])
-    solution = np.linalg.solve(mass, rhs)
-    return solution[:3], float(solution[3])
+    nozzle_bias = _sum(_mv(g.I_n, transport), _cross(w_n, _mv(g.I_n, w_n)))
+    body = _sum(_cross(_sum(_scale(M / p.m_n, r), g.rho_T), g.F), p.tau_couple_B, tuple(tau_rw_B),
+                _scale(-1.0, _cross(w, _sum(_mv(g.I_s, w), tuple(h_rw_B)))), _scale(-1.0, nozzle_bias),
+                _scale(-M, _cross(r, r_ddot_bias)))
+    joint = (M_ox + _cross(_sum(_scale(M / p.m_n, c), g.rho_T), g.F)[0]
+             - nozzle_bias[0] - M * _cross(c, r_ddot_bias)[0])
+    *omega_dot, beta_ddot = np.linalg.solve(mass, [*body, joint]).tolist()
+    return tuple(omega_dot), beta_ddot
 
 
 def thrust_deviation(dcm_NB: np.ndarray, beta: float) -> float:
@@ -118,22 +140,15 @@ def spacecraft_rhs(t: float, x: np.ndarray, M_ox: float, tau_rx: float, tau_ry: 
 
     M_ox [N.m] gimbal torque on the nozzle; tau_rx, tau_ry [N.m] wheel torques on the body.
     """
-    q, omega = x[0:4], x[4:7]
-    beta, beta_dot = x[7], x[8]
-    h_rw = np.array([x[9], x[10], 0.0])
-    tau_rw = np.array([tau_rx, tau_ry, 0.0])
-    omega_dot, beta_ddot = accelerations(omega, beta, beta_dot, h_rw, tau_rw, M_ox, p)
-    dcm_NB = dcm_from_quaternion(q)
-    cos_delta = dcm_NB[2, :] @ rot_x(beta)[:, 2]
-    dx = np.empty(N_STATES)
-    dx[0:4] = quaternion_rate(q, omega)
-    dx[4:7] = omega_dot
-    dx[7] = beta_dot
-    dx[8] = beta_ddot
-    dx[9] = -tau_rx
-    dx[10] = -tau_ry
-    dx[11] = p.a_max * cos_delta
-    return dx
+    q0, q1, q2, q3, w_x, w_y, w_z, beta, beta_dot, h_rx, h_ry, _ = x.tolist()
+    omega = (w_x, w_y, w_z)
+    omega_dot, beta_ddot = accelerations(omega, beta, beta_dot, (h_rx, h_ry, 0.0),
+                                         (tau_rx, tau_ry, 0.0), M_ox, p)
+    norm2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3     # Z_I row of dcm_NB, dotted with the nozzle axis
+    cos_delta = ((q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * math.cos(beta)
+                 - 2 * (q2 * q3 + q0 * q1) * math.sin(beta)) / norm2
+    return np.array([*quaternion_rate((q0, q1, q2, q3), omega), *omega_dot, beta_dot, beta_ddot,
+                     -tau_rx, -tau_ry, p.a_max * cos_delta])
 
 
 def initial_state(init: InitialState) -> np.ndarray:

@@ -81,7 +81,7 @@ def test_torque_free_axisymmetric_nutation_rate():
 def test_eq9_disturbance_matches_thrust_torque_about_system_cm():
     p = SpacecraftParams(x_s=0.01, y_s=0.04)
     g = spacecraft.geometry(0.0, p)
-    torque = np.cross(p.M / p.m_n * g.r, g.F)
+    torque = np.cross(p.M / p.m_n * np.array(g.r), g.F)
     assert spacecraft.offset_disturbance(p) == pytest.approx((torque[0], torque[1]), rel=1e-12)
 
 
