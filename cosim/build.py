@@ -12,9 +12,11 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Mapping
+import zipfile
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 from pythonfmu.builder import FmuBuilder
 
@@ -50,7 +52,7 @@ def shipped_files(root: Path = ROOT) -> list[str]:
 
 
 def physics_hash(root: Path = ROOT) -> str:
-    """Return the sha256 hex digest over the shipped cosim sources.
+    """Return the sha256 hex digest over the shipped cosim sources (not the FMU scripts).
 
     Each file contributes its relative POSIX path and its bytes (text files
     with LF line endings), in sorted path order, so the digest is the same on
@@ -126,6 +128,60 @@ def build_fmus(out_dir: Path, scripts: Mapping[str, str | Path] | None = None,
         finally:
             sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path
     return built
+
+
+def build_all(out_dir: Path) -> dict[str, Path]:
+    """Build the three FMUs (default scripts) and write the paper system ``tvc_paper.ssp`` next to them.
+
+    Returns
+    -------
+    dict[str, pathlib.Path]
+        ``spacecraft``, ``gimbal_motor``, ``controller`` -> FMU file; ``tvc_paper`` -> SSP file.
+    """
+    from cosim.systems import write_paper_ssp   # the master's system description (not shipped)
+
+    built = build_fmus(out_dir)
+    built["tvc_paper"] = write_paper_ssp(out_dir)
+    return built
+
+
+def fmu_stamp(fmu_path: str | Path) -> str:
+    """Return the ``physics_hash`` stamp of a built FMU (start value in its modelDescription.xml).
+
+    Raises
+    ------
+    ValueError
+        If the FMU declares no ``physics_hash`` variable.
+    """
+    with zipfile.ZipFile(fmu_path) as archive:
+        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+    for variable in root.iter("ScalarVariable"):
+        if variable.get("name") == "physics_hash":
+            return variable.find("String").get("start")
+    raise ValueError(f"{fmu_path}: no physics_hash variable (not built by cosim.build)")
+
+
+def check_stamps(fmu_paths: Iterable[str | Path], root: Path = ROOT) -> list[str]:
+    """Return the stamp problems of FMUs meant to run together; empty if none.
+
+    FMUs without a stamp (vendor models) are not checked. A problem is an FMU whose stamp differs from :func:`physics_hash` of the working tree
+    (stale: rebuild it), or FMUs whose stamps differ from each other (different builds: in one
+    process they would all run the ``cosim`` of the first FMU loaded).
+    """
+    stamps = {}
+    for path in fmu_paths:
+        try:
+            stamps[Path(path)] = fmu_stamp(path)
+        except ValueError:
+            continue
+
+    current = physics_hash(root)
+    problems = [f"{path}: built from physics_hash {stamp}, the working tree has {current}: rebuild it"
+                for path, stamp in stamps.items() if stamp != current]
+    if len(set(stamps.values())) > 1:
+        problems.append("FMUs from different builds: " + ", ".join(
+            f"{path.name} = {stamp[:12]}" for path, stamp in stamps.items()))
+    return problems
 
 
 def run_isolated(source: str, payload: Any = None, timeout: float = 120.0) -> Any:

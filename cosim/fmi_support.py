@@ -77,7 +77,7 @@ def si_exponents(unit: str) -> dict[str, int]:
     Parameters
     ----------
     unit : str
-        Unit such as ``"N.m"``, ``"rad/s"``, ``"kg.m2"``, ``"m/s2"`` or ``"1"``.
+        Unit such as ``"N.m"``, ``"rad/s"``, ``"kg.m2"``, ``"m/s2"``, ``"1/(N.m.s)"`` or ``"1"``.
 
     Returns
     -------
@@ -90,6 +90,8 @@ def si_exponents(unit: str) -> dict[str, int]:
         If the string contains an unknown symbol or is malformed.
     """
     numerator, _, denominator = unit.partition("/")
+    if denominator.startswith("(") and denominator.endswith(")"):
+        denominator = denominator[1:-1]
     exponents: dict[str, int] = {}
     for sign, part in ((1, numerator), (-1, denominator)):
         if sign == -1 and not part:
@@ -307,12 +309,16 @@ class TvcSlave(Fmi2Slave):
 
     def require_positive(self, *names: str) -> list[str]:
         """Return a problem message for each named parameter that is not > 0."""
-        problems = []
-        for name in names:
-            value = getattr(self, name)
-            if not value > 0:
-                problems.append(f"parameter {name!r} = {value!r} {self._unit_of(name)}: must be > 0")
-        return problems
+        return self._require(names, lambda value: value > 0, "> 0")
+
+    def require_nonnegative(self, *names: str) -> list[str]:
+        """Return a problem message for each named parameter that is not >= 0."""
+        return self._require(names, lambda value: value >= 0, ">= 0")
+
+    def _require(self, names: Iterable[str], holds: Callable[[float], bool], rule: str) -> list[str]:
+        """Return ``parameter 'name' = value unit: must be <rule>`` for each name failing ``holds``."""
+        return [f"parameter {name!r} = {getattr(self, name)!r} {self._unit_of(name)}: must be {rule}"
+                for name in names if not holds(getattr(self, name))]
 
     # ------------------------------------------------------------------ FMI calls
     def exit_initialization_mode(self) -> None:

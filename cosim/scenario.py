@@ -4,12 +4,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from cosim.catalog.load import load_motor
-from cosim.physics.params import ControllerParams, Scenario, SpacecraftParams
+from cosim.catalog.load import PAPER_MOTOR, load_motor
+from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, ControllerParams, Scenario, SpacecraftParams
 from cosim.physics.spacecraft import offset_disturbance
 
-PAPER_MOTOR = "FAULHABER_3890_CR"
-DISTURBANCE_TORQUE = 12.64   # [N.m] paper Section 4: 4 cm thrust misalignment at 316 N
 MISALIGNMENT = 0.04          # [m]
 READINGS = ("couple-x", "couple-y", "offset-x", "offset-y", "thrust-offset-x", "thrust-offset-y")
 
@@ -25,8 +23,8 @@ def disturbance_geometry(reading: str, sc: SpacecraftParams) -> SpacecraftParams
     """
     offset = MISALIGNMENT * sc.m_total / sc.m_s
     variants = {
-        "couple-x": dict(tau_couple_B=(DISTURBANCE_TORQUE, 0.0, 0.0)),
-        "couple-y": dict(tau_couple_B=(0.0, DISTURBANCE_TORQUE, 0.0)),
+        "couple-x": dict(tau_couple_B=(PAPER_DISTURBANCE_TORQUE, 0.0, 0.0)),
+        "couple-y": dict(tau_couple_B=(0.0, PAPER_DISTURBANCE_TORQUE, 0.0)),
         "offset-x": dict(x_s=offset),
         "offset-y": dict(y_s=offset),
         "thrust-offset-x": dict(rho_nT=(MISALIGNMENT, 0.0, 0.0)),

@@ -17,6 +17,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 CATALOG_PATH = Path(__file__).with_name("motors.toml")
+PAPER_MOTOR = "FAULHABER_3890_CR"   # the motor of the paper's Section 4
 REQUIRED = ("mass_kg", "stall_torque_Nm", "no_load_speed_rad_s", "voltage_V")
 OPTIONAL = ("stall_current_A", "rotor_inertia_gcm2", "friction_torque_mNm")
 GCM2 = 1e-7   # [kg.m2 per g.cm2]

@@ -17,6 +17,9 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 
+PAPER_DISTURBANCE_TORQUE = 12.64   # [N.m] Section 4: 4 cm thrust misalignment at 316 N
+
+
 class ParameterError(ValueError):
     """A physical parameter is out of its valid range; the message names it and its value."""
 
@@ -120,7 +123,8 @@ class MotorParams:
             value = getattr(self, f.name)
             if f.name in ("name", "source") or (value is None and f.default is None):
                 continue
-            if value is None or not math.isfinite(value) or value < 0 or (value == 0 and f.name != "c_f"):
+            if value is None or not math.isfinite(value) or value < 0 or (
+                    value == 0 and f.name not in ("c_f", "J_rotor")):
                 problems.append(f"{f.name} = {value!r}")
         if problems:
             raise ParameterError(f"motor {self.name!r}: invalid " + ", ".join(problems))

@@ -1,0 +1,122 @@
+"""Gimbal motor FMU: DC motor with gearbox driving the gimbal (paper Eq 3-5).
+
+A thin, stateless FMI 2.0 co-simulation wrapper around ``cosim.physics.gimbal_motor.drive``:
+voltage command and gimbal rate in, gimbal torque out (direct feed-through). The rotor inertia
+is not in the torque (a speed-in/torque-out model has no beta_ddot); it is published as the
+calculated parameter ``J_reflected`` = J_rotor N_g^2, which the spacecraft carries as J_drive.
+Defaults: the FAULHABER 3890 CR from the shipped motor catalog. See docs/fmus/gimbal_motor.md.
+"""
+
+import math
+from dataclasses import replace
+
+from pythonfmu import Fmi2Causality, Fmi2Variability, String
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from cosim.catalog.load import PAPER_MOTOR, load_catalog, load_motor
+from cosim.fmi_support import TvcSlave, UnitReal
+from cosim.physics.gimbal_motor import drive, reflected_inertia
+from cosim.physics.params import Scenario
+
+_DEFAULT = load_motor(PAPER_MOTOR)
+# MotorParams fields that are FMU parameters, and the values a catalog motor without the
+# optional ones gets (what cosim.physics.gimbal_motor assumes for None)
+_MOTOR_FIELDS = ("V_max", "tau_stall", "I_stall", "omega_max", "J_rotor", "c_f")
+_MISSING = {"I_stall": math.nan, "J_rotor": 0.0, "c_f": 0.0}
+
+# name, unit, start, description (fixed parameters)
+_PARAMETERS = (
+    ("V_max", "V", _DEFAULT.V_max, "rated voltage; the applied voltage is limited to +-V_max"),
+    ("tau_stall", "N.m", _DEFAULT.tau_stall, "stall torque at V_max"),
+    ("I_stall", "A", _DEFAULT.I_stall, "stall current at V_max"),
+    ("omega_max", "rad/s", _DEFAULT.omega_max, "no-load speed at V_max"),
+    ("J_rotor", "kg.m2", _DEFAULT.J_rotor, "rotor inertia J_em"),
+    ("c_f", "N.m.s/rad", _DEFAULT.c_f, "viscous friction coefficient"),
+    ("N_g", "1", Scenario.N_g, "gear ratio, motor speed / gimbal rate"),
+)
+_INPUTS = (
+    ("V_cmd", "V", "voltage command (limited to +-V_max)"),
+    ("beta_dot", "rad/s", "gimbal rate"),
+    ("beta", "rad", "gimbal angle; unused by this rigid model, present for models with compliance"),
+)
+_OUTPUTS = (
+    ("M_ox", "N.m", "torque on the gimbal axis after the gearbox, N_g tau_em (Eq 5)"),
+    ("current", "A", "armature current tau_m / k_t, k_t = tau_stall / I_stall"),
+    ("omega_em", "rad/s", "motor speed N_g beta_dot (Eq 5)"),
+    ("tau_em", "N.m", "motor torque into the gearbox (Eq 3 without the J_em term)"),
+    ("V", "V", "applied voltage, the command limited to +-V_max"),
+)
+
+
+class GimbalMotor(TvcSlave):
+    """DC motor + gearbox; inputs voltage command and gimbal rate, output gimbal torque."""
+
+    author = "tvc-cosim"
+    description = "DC motor with gearbox driving the gimbal (speed in, torque out)"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._motor = _DEFAULT
+        fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+        for name, unit, start, description in _PARAMETERS:
+            setattr(self, name, float(start))
+            self.register_variable(UnitReal(name, unit, description=description, **fixed))
+        self.motor_name = ""
+        self.register_variable(String(
+            "motor_name", description="catalog motor overriding the numeric parameters at "
+            "initialization; empty: use the numeric parameters", **fixed))
+        self.J_reflected = reflected_inertia(_DEFAULT, self.N_g)
+        self.register_variable(UnitReal(
+            "J_reflected", "kg.m2", causality=Fmi2Causality.calculatedParameter,
+            variability=Fmi2Variability.fixed,
+            description="rotor inertia on the gimbal axis J_rotor N_g^2: bind the spacecraft's J_drive"))
+        for name, unit, description in _INPUTS:
+            setattr(self, name, 0.0)
+            self.register_variable(UnitReal(name, unit, description=description,
+                                            causality=Fmi2Causality.input,
+                                            variability=Fmi2Variability.continuous))
+        for name, unit, description in _OUTPUTS:
+            setattr(self, name, 0.0)
+            self.register_variable(UnitReal(name, unit, description=description,
+                                            causality=Fmi2Causality.output,
+                                            variability=Fmi2Variability.continuous),
+                                   depends_on=("V_cmd", "beta_dot"))
+
+    def validate_parameters(self):
+        """N_g > 0; a known motor_name, or V_max, tau_stall, I_stall, omega_max > 0, J_rotor, c_f >= 0."""
+        problems = self.require_positive("N_g")
+        if self.motor_name:
+            catalog = load_catalog()
+            if self.motor_name not in catalog:
+                problems.append(f"parameter 'motor_name' = {self.motor_name!r}: unknown motor; "
+                                f"known: {', '.join(catalog)}")
+            return problems
+        return (problems + self.require_positive("V_max", "tau_stall", "I_stall", "omega_max")
+                + self.require_nonnegative("J_rotor", "c_f"))
+
+    def initialize_state(self):
+        if self.motor_name:
+            self._motor = load_motor(self.motor_name)
+            missing = {name: value for name, value in _MISSING.items() if getattr(self._motor, name) is None}
+            if missing:
+                note = ", so the current output is NaN" if "I_stall" in missing else ""
+                self.log(f"motor {self.motor_name!r} has no {', '.join(missing)} in the catalog: taken as "
+                         + ", ".join(f"{name} = {value}" for name, value in missing.items()) + note,
+                         Fmi2Status.warning)
+            for name in _MOTOR_FIELDS:
+                value = getattr(self._motor, name)
+                setattr(self, name, _MISSING[name] if value is None else float(value))
+        else:
+            self._motor = replace(_DEFAULT, name="", source="FMU parameters",
+                                  **{name: getattr(self, name) for name in _MOTOR_FIELDS})
+        self.J_reflected = reflected_inertia(self._motor, self.N_g)
+
+    def update_outputs(self):
+        y = drive(self.V_cmd, self.beta_dot, self._motor, self.N_g)
+        self.M_ox, self.current, self.omega_em, self.tau_em, self.V = (
+            y.M_ox, y.current, y.omega_em, y.tau_em, y.V)
+
+    def advance(self, current_time, step_size):
+        return True
