@@ -131,17 +131,22 @@ def build_fmus(out_dir: Path, scripts: Mapping[str, str | Path] | None = None,
 
 
 def build_all(out_dir: Path) -> dict[str, Path]:
-    """Build the three FMUs (default scripts) and write the paper system ``tvc_paper.ssp`` next to them.
+    """Build the three FMUs and the C vendor motor, and write the paper system ``tvc_paper.ssp``
+    and its vendor-motor variant ``tvc_vendor_motor.ssp`` next to them.
 
     Returns
     -------
     dict[str, pathlib.Path]
-        ``spacecraft``, ``gimbal_motor``, ``controller`` -> FMU file; ``tvc_paper`` -> SSP file.
+        ``spacecraft``, ``gimbal_motor``, ``controller``, ``vendor_motor`` -> FMU file;
+        ``tvc_paper``, ``tvc_vendor_motor`` -> SSP file.
     """
-    from cosim.systems import write_paper_ssp   # the master's system description (not shipped)
+    from cosim.systems import write_paper_ssp, write_vendor_ssp   # not shipped in FMUs
+    from cosim.vendor_build import build_vendor_motor
 
     built = build_fmus(out_dir)
+    built["vendor_motor"] = build_vendor_motor(out_dir)
     built["tvc_paper"] = write_paper_ssp(out_dir)
+    built["tvc_vendor_motor"] = write_vendor_ssp(out_dir)
     return built
 
 

@@ -159,6 +159,10 @@ def cmd_run(args) -> int:
     if args.out:
         result.to_csv(args.out)
     tr = trajectory(result, system.signals)
+    figures = []
+    if args.plots:
+        from cosim.plots import paper_figures
+        figures = [str(p) for p in paper_figures(tr, args.plots, label=f"co-simulation, {args.algorithm}")]
     reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
                "stop_time_s": float(result.t[-1]), "overrides": parse_sets(args.set),
                "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the macro grid",
@@ -168,8 +172,8 @@ def cmd_run(args) -> int:
     else:
         print(f"{system.name}: {args.algorithm}, h = {result.step_size:g} s, {len(result.t) - 1} steps\n")
         print(format_tables(tr.table2(), tr.table3()))
-        if args.out:
-            print(f"wrote {args.out}")
+        for path in ([args.out] if args.out else []) + figures:
+            print(f"wrote {path}")
     return 0
 
 
@@ -224,6 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
                      help="override a parameter or set an input (repeatable)")
     run.add_argument("--out", metavar="CSV", help="write every recorded output to CSV")
+    run.add_argument("--plots", metavar="DIR", help="write Figures 5-9 of the run as PNG files to DIR")
     run.add_argument("--json", action="store_true")
     run.set_defaults(func=cmd_run)
 
@@ -235,6 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("--plot", metavar="PNG", default="validate.png", help="log-log error plot (default: validate.png)")
     val.add_argument("--json", action="store_true")
     val.set_defaults(func=cmd_validate)
+
+    from cosim.sizing_cli import register
+    register(sub)
     return parser
 
 

@@ -4,6 +4,7 @@ nothing else)."""
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -116,7 +117,6 @@ VENDOR_SIGNALS = {"V": "u_term", "omega_em": "w_m", "tau_em": "T_m", "current": 
 def vendor_motor_system(paper: System, vendor_fmu: str | Path) -> System:
     """The paper system with the C vendor motor in place of ours: only the description changes
     (the component's FMU and connectors, the connections and links to it, the signal map)."""
-    import copy
     system = copy.deepcopy(paper)
     system.name = "tvc_vendor_motor"
     motor = Component("gimbal_motor", Path(vendor_fmu))
@@ -137,3 +137,10 @@ def vendor_motor_system(paper: System, vendor_fmu: str | Path) -> System:
     system.parameter_links = [Connection("gimbal_motor", "J_out", "spacecraft", "J_drive")]
     system.signals.update({role: f"gimbal_motor.{name}" for role, name in VENDOR_SIGNALS.items()})
     return system
+
+
+def write_vendor_ssp(fmu_dir: str | Path, path: str | Path | None = None) -> Path:
+    """Write ``tvc_vendor_motor.ssp``: the paper system with ``vendor_motor.fmu`` swapped in."""
+    fmu_dir = Path(fmu_dir)
+    system = vendor_motor_system(paper_system(fmu_dir), fmu_dir / "vendor_motor.fmu")
+    return write_ssp(system, path or fmu_dir / "tvc_vendor_motor.ssp")

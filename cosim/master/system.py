@@ -15,6 +15,7 @@ to their component), the default experiment (start and stop time, and libcosim's
 
 from __future__ import annotations
 
+import atexit
 import math
 import shutil
 import tempfile
@@ -168,7 +169,11 @@ def read_system(path: str | Path, extract_dir: str | Path | None = None) -> Syst
         raise SystemValidationError([f"system file not found: {path}"])
     if path.suffix.lower() != ".ssp":
         return read_ssd(path)
-    target = Path(extract_dir) if extract_dir else Path(tempfile.mkdtemp(prefix="tvc_ssp_"))
+    if extract_dir:
+        target = Path(extract_dir)
+    else:
+        target = Path(tempfile.mkdtemp(prefix="tvc_ssp_"))
+        atexit.register(shutil.rmtree, target, True)
     try:
         with zipfile.ZipFile(path) as archive:
             archive.extractall(target)
@@ -177,7 +182,9 @@ def read_system(path: str | Path, extract_dir: str | Path | None = None) -> Syst
     ssd = target / "SystemStructure.ssd"
     if not ssd.exists():
         raise SystemValidationError([f"{path} has no SystemStructure.ssd"])
-    return read_ssd(ssd)
+    system = read_ssd(ssd)
+    system.path = path          # messages name the archive, not the extraction
+    return system
 
 
 def write_ssd(system: System, path: str | Path) -> Path:

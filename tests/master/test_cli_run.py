@@ -1,0 +1,57 @@
+"""tvc-cosim run and validate on the built paper system."""
+
+import json
+
+import numpy as np
+
+from cosim.cli import main
+from cosim.master import write_ssd
+from tests.master.test_master import faulty_system
+
+
+def test_run_json_matches_the_paper_command_shape(paper_build, tmp_path, capsys):
+    csv = tmp_path / "results.csv"
+    assert main(["run", str(paper_build / "tvc_paper.ssp"), "--stop", "1", "--json", "--out", str(csv)]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result) == {"table2", "table3", "reading"}
+    assert set(result["table3"]) == {"V_max_V", "omega_em_max_rad_s", "tau_em_max_Nm", "I_em_max_A"}
+    assert result["reading"]["algorithm"] == "gauss-seidel" and result["reading"]["step_size_s"] == 1e-3
+    header = csv.read_text().splitlines()[0]
+    assert header.startswith("t [s],spacecraft.phi [rad]") and "gimbal_motor.current [A]" in header
+    assert len(np.loadtxt(csv, delimiter=",", skiprows=1)) == 1001
+
+
+def test_run_with_overrides_changes_the_result(paper_build, capsys):
+    main(["run", str(paper_build / "tvc_paper.ssp"), "--stop", "1", "--json"])
+    base = json.loads(capsys.readouterr().out)["table3"]
+    main(["run", str(paper_build / "tvc_paper.ssp"), "--stop", "1", "--json", "--set", "gimbal_motor.N_g=20"])
+    geared = json.loads(capsys.readouterr().out)["table3"]
+    assert geared["omega_em_max_rad_s"] > 1.5 * base["omega_em_max_rad_s"]
+
+
+def test_failed_run_writes_the_results_so_far(paper_build, tmp_path, capsys):
+    ssd = write_ssd(faulty_system(paper_build), paper_build / "faulty.ssd")
+    csv = tmp_path / "partial.csv"
+    code = main(["run", str(ssd), "--set", "faulty.u=1", "--set", "faulty.t_nan=0.5", "--out", str(csv)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "component 'faulty'" in err and "variable 'y_lag'" in err and "t = 0.51 s" in err
+    assert len(np.loadtxt(csv, delimiter=",", skiprows=1)) == 51
+
+
+def test_bad_system_exits_2_with_every_problem(tmp_path, capsys):
+    (tmp_path / "bad.ssd").write_text("<not-xml")
+    assert main(["run", str(tmp_path / "bad.ssd")]) == 2
+    assert "malformed XML" in capsys.readouterr().err
+
+
+def test_validate_json_and_plot(paper_build, tmp_path, capsys):
+    png = tmp_path / "convergence.png"
+    assert main(["validate", str(paper_build / "tvc_paper.ssp"), "--steps", "0.004,0.002", "--stop", "2",
+                 "--json", "--plot", str(png)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["steps_s"] == [0.004, 0.002]
+    assert set(report["max_error"]) == {"phi", "theta", "beta", "delta_FT", "V"}
+    assert all(len(v) == 2 for v in report["max_error"].values())
+    assert set(report["order"]) == set(report["max_error"])
+    assert png.read_bytes()[:4] == b"\x89PNG"
