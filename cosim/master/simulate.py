@@ -175,13 +175,14 @@ class _Coupled:
                 self.set_inputs(name, self.inputs_for(name))
                 self.latest[name] = self.read[name]()
 
-    def inputs_for(self, name) -> np.ndarray:
-        return np.array([self.latest[src][i] for src, i in self.sources[name]])
+    def inputs_for(self, name) -> list[float]:
+        latest = self.latest
+        return [latest[src][i] for src, i in self.sources[name]]
 
     def set_inputs(self, name, values) -> None:
         if len(values):
             self.write[name](values)
-            self.current_inputs[name] = np.asarray(values, dtype=float)
+            self.current_inputs[name] = values
 
     def close(self):
         errors = []
@@ -247,7 +248,7 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
                       units, algorithm, step_size, iterations[:max(rows - 1, 0)] if iterations is not None else None)
 
     def record(row):
-        table[row] = np.concatenate([coupled.latest[n] for n in order])
+        table[row] = [value for n in order for value in coupled.latest[n]]
         bad = np.flatnonzero(~np.isfinite(table[row]))
         if bad.size:
             n, v = names[bad[0]]
@@ -301,7 +302,7 @@ class _NotConverged(Exception):
 
 def _iterative_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
     order, slaves = coupled.order, coupled.slaves
-    start = {n: coupled.current_inputs.get(n, np.zeros(0)) for n in order}
+    start = {n: np.asarray(coupled.current_inputs.get(n, ()), dtype=float) for n in order}
     end = {n: start[n] + coupled.increments.get(n, 0.0) for n in order}   # linear extrapolation
     states = {n: slaves[n].get_state() for n in order}
     try:
@@ -310,15 +311,15 @@ def _iterative_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
                 for n in order:
                     slaves[n].set_state(states[n])
             for n in order:
-                coupled.set_inputs(n, 0.5 * (start[n] + end[n]))
+                coupled.set_inputs(n, (0.5 * (start[n] + end[n])).tolist())
                 slaves[n].do_step(t, h)
             coupled.latest = {n: coupled.read[n]() for n in order}
             for n in order:                      # t_{k+1} values through direct feed-through, in order
                 coupled.set_inputs(n, coupled.inputs_for(n))
                 coupled.latest[n] = coupled.read[n]()
-            new_end = {n: coupled.inputs_for(n) for n in order}
+            new_end = {n: np.array(coupled.inputs_for(n)) for n in order}
             for n in order:
-                coupled.set_inputs(n, new_end[n])
+                coupled.set_inputs(n, new_end[n].tolist())
             scaled = {n: np.abs(new_end[n] - end[n]) / (tolerance * (1.0 + np.abs(new_end[n])))
                       for n in order if len(new_end[n])}
             end = new_end

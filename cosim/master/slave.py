@@ -13,7 +13,6 @@ import shutil
 import tempfile
 from pathlib import Path
 
-import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
@@ -106,20 +105,20 @@ class FmuSlave:
         return [self.variables[n].valueReference for n in names]
 
     def make_reader(self, names):
-        """A function returning the Real values of ``names`` as a numpy array (preallocated call)."""
+        """A function returning the Real values of ``names`` as a list (preallocated call)."""
         n = len(names)
         vr = (ctypes.c_uint * n)(*self.references(names))
         values = (ctypes.c_double * n)()
         get = self._fmu.fmi2GetReal
         component = self._fmu.component
 
-        def read() -> np.ndarray:
+        def read() -> list[float]:
             try:
                 get(component, vr, n, values)
             except FMICallException as err:
                 self._fatal = self._fatal or err.status >= FATAL
                 raise FmuCallError(err.function, err.status, self.name, self.log) from None
-            return np.frombuffer(values, dtype=np.float64, count=n).copy()
+            return values[:]
         return read
 
     def make_writer(self, names):
@@ -131,7 +130,7 @@ class FmuSlave:
         component = self._fmu.component
 
         def write(data) -> None:
-            values[:] = [float(x) for x in data]
+            values[:] = data
             try:
                 set_(component, vr, n, values)
             except FMICallException as err:
