@@ -381,7 +381,7 @@ def _client(scheduler: str | None, workers: int):
     if workers < 1:
         raise SweepError(f"--workers {workers} must be >= 1")
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=":0", silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
@@ -453,8 +453,9 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
 # ----------------------------------------------------------------------------------------- plots
 
 def plot_sweep(results: str | Path, study: Study, out_dir: str | Path) -> list[Path]:
-    """The study's [plot]: each metric against x, one line per group; diverged or failed runs
-    (verdict fail with "divergence" or status "error") marked with a red cross at the top."""
+    """The study's [plot]: each metric against x, one line per group (colour: first group
+    parameter, line style: the others). Diverged or failed runs break the line and are marked
+    with a cross at their value, clipped to the panel (arrow-less "off scale" at its edge)."""
     if not study.plot:
         return []
     import matplotlib
@@ -465,30 +466,50 @@ def plot_sweep(results: str | Path, study: Study, out_dir: str | Path) -> list[P
     x_name, groups, metrics = study.plot["x"], study.plot.get("group", []), study.plot["metrics"]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fig, axes = plt.subplots(len(metrics), 1, figsize=(8, 2.6 * len(metrics) + 0.6), sharex=True, squeeze=False)
-    keys = sorted({tuple(r[g] for g in groups) for r in rows})
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(8.5, 2.5 * len(metrics) + 0.8), sharex=True, squeeze=False)
+    def rank(g, v):     # grid order first (as written in the study), then alphabetical
+        listed = [str(x) for x in study.grid.get(g, [])]
+        return (listed.index(v), "") if v in listed else (len(listed), v)
+
+    keys = sorted({tuple(r[g] for g in groups) for r in rows},
+                  key=lambda k: [rank(g, v) for g, v in zip(groups, k)])
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    first = list(dict.fromkeys(k[0] for k in keys)) if groups else []
+    rest = list(dict.fromkeys(k[1:] for k in keys))
+    styles = ("-", "--", ":", "-.")
+
+    def good(r):
+        return r["status"] == "ok" and "divergence" not in r["failing"]
+
+    def value(r, metric):
+        return float(r[metric]) if r[metric] not in ("", None) else math.nan
+
     for ax, metric in zip(axes[:, 0], metrics):
-        ok = [float(r[metric]) for r in rows if r["status"] == "ok" and "divergence" not in r["failing"]
-              and r[metric] != ""]
-        top = max(ok) if ok else 1.0
-        bottom = min(ok + [0.0])
-        span = (top - bottom) or 1.0
+        ok = [value(r, metric) for r in rows if good(r) and math.isfinite(value(r, metric))]
+        lo, hi = (min(ok + [0.0]), max(ok + [0.0])) if ok else (0.0, 1.0)
+        pad = 0.25 * ((hi - lo) or 1.0)
+        lo, hi = lo - pad, hi + pad
         for key in keys:
             sel = sorted((r for r in rows if tuple(r[g] for g in groups) == key), key=lambda r: float(r[x_name]))
-            label = ", ".join(key) if key else None
-            good = [r for r in sel if r["status"] == "ok" and "divergence" not in r["failing"]]
-            line, = ax.plot([float(r[x_name]) for r in good], [float(r[metric]) for r in good], "o-", ms=3,
-                            label=label)
-            bad = [r for r in sel if r not in good]
-            ax.plot([float(r[x_name]) for r in bad], [top + 0.08 * span] * len(bad), "x", ms=8, mew=2,
-                    color=line.get_color())
-        ax.set_ylim(bottom - 0.05 * span, top + 0.15 * span)
+            colour = colours[first.index(key[0]) % len(colours)] if groups else colours[0]
+            style = styles[rest.index(key[1:]) % len(styles)]
+            xs = [float(r[x_name]) for r in sel]
+            ax.plot(xs, [value(r, metric) if good(r) else math.nan for r in sel], marker="o", ms=3, ls=style,
+                    color=colour, label=", ".join(key) if key else None)
+            bad = [(x, value(r, metric)) for x, r in zip(xs, sel) if not good(r)]
+            ax.plot([x for x, _ in bad], [min(max(v, lo), hi) if math.isfinite(v) else hi for _, v in bad],
+                    "x", ms=9, mew=2, color=colour)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.set_ylim(lo, hi)
         ax.set_ylabel(metric, fontsize=8)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(fontsize=7, loc="best", ncol=2)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if labels:
+        fig.legend(handles, labels, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=3,
+                   title=", ".join(groups), title_fontsize=7)
     axes[-1, 0].set_xlabel(x_name)
-    fig.suptitle(f"{study.name}: x above the data = diverged or failed run (off scale)", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(f"{study.name}: crosses = diverged or failed runs (value clipped to the panel)", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.7 / (2.5 * len(metrics) + 0.8)))
     path = out / f"{study.name}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)

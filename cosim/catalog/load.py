@@ -30,8 +30,10 @@ class CatalogError(ValueError):
 
 def _checked(name: str, entry: dict) -> list[str]:
     problems = [f"motor {name!r}: missing {key}" for key in REQUIRED if key not in entry]
-    unknown = set(entry) - set(REQUIRED) - set(OPTIONAL) - {"model", "source"}
+    unknown = set(entry) - set(REQUIRED) - set(OPTIONAL) - {"model", "source", "gearmotor"}
     problems += [f"motor {name!r}: unknown field {key}" for key in sorted(unknown)]
+    if not isinstance(entry.get("gearmotor", False), bool):
+        problems.append(f"motor {name!r}: gearmotor = {entry['gearmotor']!r} must be true or false")
     for key in REQUIRED + OPTIONAL:
         value = entry.get(key)
         if value is None:
@@ -56,6 +58,8 @@ def _to_si(name: str, entry: dict) -> MotorParams:
         J_rotor=None if inertia is None else inertia * GCM2,
         c_f=None if friction is None else friction * MNM / entry["no_load_speed_rad_s"],
         source=str(entry.get("source", "")),
+        model=str(entry.get("model", name)),
+        gearmotor=entry.get("gearmotor", False),
     )
 
 

@@ -100,6 +100,8 @@ class MotorParams:
     J_rotor: float | None = None  # [kg.m2] rotor inertia
     c_f: float | None = None     # [N.m.s/rad] viscous friction coefficient
     source: str = ""
+    model: str = ""              # manufacturer's designation
+    gearmotor: bool = False      # torque and speed are given at the motor's own gearbox output
 
     @property
     def k1(self) -> float:
@@ -121,7 +123,7 @@ class MotorParams:
         problems = []
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("name", "source") or (value is None and f.default is None):
+            if f.name in ("name", "source", "model", "gearmotor") or (value is None and f.default is None):
                 continue
             if value is None or not math.isfinite(value) or value < 0 or (
                     value == 0 and f.name not in ("c_f", "J_rotor")):

@@ -29,10 +29,10 @@ def test_the_default_build_makes_all_three(fmus):
 
 def test_build_all_writes_the_fmus_and_the_paper_system(tmp_path):
     built = build_all(tmp_path)
-    assert list(built) == NAMES + ["tvc_paper"]
+    assert list(built) == NAMES + ["vendor_motor", "tvc_paper", "tvc_vendor_motor"]
     assert all(path.is_file() and path.parent == tmp_path for path in built.values())
     assert built["tvc_paper"].name == "tvc_paper.ssp"
-    assert check_stamps([built[name] for name in NAMES]) == []
+    assert check_stamps([built[name] for name in NAMES + ["vendor_motor"]]) == []   # vendor: unstamped
 
 
 @pytest.mark.parametrize("name", NAMES)

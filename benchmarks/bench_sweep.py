@@ -1,0 +1,79 @@
+"""Sweep throughput on dask.distributed with 1 and 2 local workers, and the per-task overhead.
+
+Not a test: prints measured figures. The same N reference runs (shortened burn, the paper's
+couple at N directions) are swept once per worker count on an already started LocalCluster
+(start-up time reported separately), so the figures are the scheduler plus the runs.
+
+    python benchmarks/bench_sweep.py [--runs 16] [--burn-time 20] [--workers 1,2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from distributed import Client, LocalCluster
+
+from cosim.sweep import parse_study, run_sweep
+
+
+def _trivial(x):
+    return x
+
+
+def study(runs: int, burn_time: float):
+    """N runs of the paper scenario with the couple at N directions, burn shortened to burn_time [s]."""
+    return parse_study({"study": {"name": "bench"}, "fixed": {"burn_time_s": burn_time},
+                        "grid": {"offset.angle_deg": [360.0 * k / runs for k in range(runs)]}})
+
+
+def measure(workers: int, runs: int, burn_time: float) -> dict:
+    """Start-up [s], sweep wall time [s], runs per second, trivial-task round trip [ms] and
+    trivial-task throughput [tasks/s] on a LocalCluster of ``workers`` processes."""
+    start = time.perf_counter()
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+            Client(cluster) as client:
+        client.wait_for_workers(workers)
+        startup = time.perf_counter() - start
+        client.run(lambda: __import__("cosim.sweep"))          # imports done in every worker
+        round_trips = []
+        for i in range(100):
+            t0 = time.perf_counter()
+            client.submit(_trivial, i, pure=False).result()
+            round_trips.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        client.gather(client.map(_trivial, range(2000), pure=False))
+        batch = time.perf_counter() - t0
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            summary = run_sweep(study(runs, burn_time), Path(tmp) / "bench.csv", client=client, progress=False)
+            wall = time.perf_counter() - t0
+        assert summary.computed == runs and summary.errors == 0
+    return {"workers": workers, "startup_s": startup, "wall_s": wall, "runs_per_s": runs / wall,
+            "round_trip_ms": 1e3 * statistics.median(round_trips), "trivial_tasks_per_s": 2000 / batch}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=16, help="runs per sweep (default 16)")
+    parser.add_argument("--burn-time", type=float, default=20.0, help="burn time per run [s] (default 20)")
+    parser.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
+    args = parser.parse_args()
+    results = [measure(int(w), args.runs, args.burn_time) for w in args.workers.split(",")]
+    print(f"{args.runs} reference runs, {args.burn_time:g} s burn each")
+    print(f"{'workers':>7s} {'start-up [s]':>12s} {'sweep [s]':>10s} {'runs/s':>8s} "
+          f"{'round trip [ms]':>15s} {'trivial tasks/s':>15s}")
+    for r in results:
+        print(f"{r['workers']:7d} {r['startup_s']:12.2f} {r['wall_s']:10.2f} {r['runs_per_s']:8.3f} "
+              f"{r['round_trip_ms']:15.2f} {r['trivial_tasks_per_s']:15.0f}")
+    base = results[0]
+    for r in results[1:]:
+        print(f"speed-up {r['workers']} vs {base['workers']} worker(s): {r['runs_per_s'] / base['runs_per_s']:.2f}x "
+              f"(ideal {r['workers'] / base['workers']:.0f}x)")
+
+
+if __name__ == "__main__":
+    main()

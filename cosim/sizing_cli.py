@@ -1,0 +1,126 @@
+"""``tvc-cosim size`` (motor sizing against the datasheet) and ``tvc-cosim sweep`` (parameter studies)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+
+def _json_safe(value):
+    """NaN and infinity as null, numpy scalars as floats, recursively."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, float) or hasattr(value, "item"):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    return value
+
+
+def _gears(text: str) -> list[float]:
+    try:
+        gears = [float(g) for g in text.split(",") if g.strip()]
+    except ValueError:
+        raise SystemExit(f"--gear expects comma-separated numbers, e.g. 5,10,20; got {text!r}") from None
+    if not gears or any(not g > 0 for g in gears):
+        raise SystemExit(f"--gear: every gear ratio must be > 0; got {text!r}")
+    return gears
+
+
+def cmd_size(args) -> int:
+    from cosim.catalog.load import CATALOG_PATH, CatalogError, load_catalog
+    from cosim.sizing import size, table, write_report
+
+    try:
+        catalog = load_catalog(args.catalog or CATALOG_PATH)
+    except CatalogError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    names = list(catalog) if args.motors == ["all"] else args.motors
+    unknown = [n for n in names if n not in catalog]
+    if unknown:
+        print(f"error: --motors: no motor {', '.join(map(repr, unknown))} in {args.catalog or CATALOG_PATH}; "
+              f"known: {', '.join(catalog)}", file=sys.stderr)
+        return 2
+    if args.burn_time is not None and not args.burn_time > 0:
+        print(f"error: --burn-time {args.burn_time} s must be > 0", file=sys.stderr)
+        return 2
+    gears = _gears(args.gear)
+
+    def progress(run):
+        if not args.json:
+            r = run.result
+            print(f"  {r['motor']} N_g = {r['gear_ratio']:g}: {r['verdict']} ({r['elapsed_s']:.1f} s)",
+                  file=sys.stderr)
+
+    runs = size([catalog[n] for n in names], gears, args.engine, args.disturbance, args.burn_time,
+                args.design, progress)
+    results = [_json_safe(r.result) for r in runs]
+    written = []
+    if args.report:
+        settings = {"engine": args.engine, "disturbance": args.disturbance, "method": args.design,
+                    "burn_time": args.burn_time or runs[0].result.get("burn_time_s", 50.0)}
+        written = write_report(runs, args.report, catalog, settings)
+    if args.json:
+        print(json.dumps(results, indent=2))
+    else:
+        print(table(results))
+        for path in written:
+            print(f"wrote {path}")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from cosim.sweep import SweepError, load_study, plot_sweep, run_sweep
+
+    try:
+        study = load_study(args.config)
+        summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
+                            engine=args.engine, retry_failed=args.retry_failed, max_runs=args.max_runs,
+                            progress=not args.no_progress)
+    except SweepError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"{summary.path}: {summary.total} runs in the study, {summary.resumed} already done, "
+          f"{summary.computed} computed now ({summary.errors} errors), {summary.remaining} left")
+    if args.plots:
+        for path in plot_sweep(summary.path, study, args.plots):
+            print(f"wrote {path}")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add the sizing and sweep subcommands to the CLI."""
+    from cosim.design import METHODS
+    from cosim.scenario import READINGS
+    from cosim.sizing import ENGINES
+
+    size = subparsers.add_parser("size", help="size each catalog motor and gear ratio against its datasheet")
+    size.add_argument("--motors", nargs="+", default=["all"], metavar="NAME",
+                      help="catalog names, or 'all' (default)")
+    size.add_argument("--gear", default="5,10,20", help="comma-separated gear ratios (default: 5,10,20)")
+    size.add_argument("--engine", choices=ENGINES, default="reference",
+                      help="monolithic reference (default, ~3 s per run) or FMU co-simulation (~20 s)")
+    size.add_argument("--disturbance", choices=READINGS, default="couple-x",
+                      help="how the paper's 12.64 N m disturbance is applied (default: couple-x)")
+    size.add_argument("--catalog", metavar="PATH", help="motor catalog TOML (default: the shipped one)")
+    size.add_argument("--design", choices=METHODS, default="place",
+                      help="gain design: pole placement at the paper's poles (default) or LQR")
+    size.add_argument("--burn-time", type=float, metavar="S", help="shorten the burn [s] (thrust unchanged)")
+    size.add_argument("--json", action="store_true", help="print a JSON list, one object per motor and gear")
+    size.add_argument("--report", metavar="DIR", help="write report.md, margins.png and torque-speed PNGs")
+    size.set_defaults(func=cmd_size)
+
+    sweep = subparsers.add_parser("sweep", help="run a grid / Monte Carlo study (TOML) on dask.distributed")
+    sweep.add_argument("config", help="study TOML file (see docs/sizing.md)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS", help="connect to this dask scheduler instead of a local cluster")
+    sweep.add_argument("--workers", type=int, default=2, help="local worker processes (default: 2)")
+    sweep.add_argument("--out", metavar="CSV", help="results file, appended row by row (default: <study name>.csv)")
+    sweep.add_argument("--engine", choices=ENGINES, help="override the study's engine")
+    sweep.add_argument("--retry-failed", action="store_true", help="rerun runs recorded with status error")
+    sweep.add_argument("--max-runs", type=int, metavar="N", help="compute at most N runs now (resume later)")
+    sweep.add_argument("--plots", metavar="DIR", help="write the study's [plot] figures from the results file")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sweep.set_defaults(func=cmd_sweep)
