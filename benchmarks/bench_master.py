@@ -78,7 +78,7 @@ def main() -> None:
         print(f"  tvc-cosim master, Jacobi        {ours_j:7.2f} s   {ours_j / theirs:5.2f} x libcosim")
         print(f"  libcosim (serial)               {theirs:7.2f} s")
         print(f"  monolithic reference (DOP853)   {reference:7.2f} s   {reference / theirs:5.2f} x libcosim")
-        print(f"  target: master <= 1.2 x libcosim, burn < 5 s")
+        print("  target: master <= 1.2 x libcosim, burn < 5 s")
 
         print(f"\nTrivial two-FMU loop: {LOOP_STEPS} steps")
         ours = timed(simulate, loop, "jacobi")

@@ -224,6 +224,31 @@ class TvcSlave(Fmi2Slave):
             var.setter = lambda value: setattr(owner(), var.local_name, value)
         super().register_variable(var, nested)
 
+    def register_real_parameters(self, table) -> None:
+        """Register fixed Real parameters from (name, unit, start, description) rows."""
+        for name, unit, start, description in table:
+            setattr(self, name, float(start))
+            self.register_variable(UnitReal(name, unit, description=description,
+                                            causality=Fmi2Causality.parameter,
+                                            variability=Fmi2Variability.fixed))
+
+    def register_real_inputs(self, table) -> None:
+        """Register continuous Real inputs (start 0) from (name, unit, description) rows."""
+        for name, unit, description in table:
+            setattr(self, name, 0.0)
+            self.register_variable(UnitReal(name, unit, description=description,
+                                            causality=Fmi2Causality.input,
+                                            variability=Fmi2Variability.continuous))
+
+    def register_real_outputs(self, table) -> None:
+        """Register continuous Real outputs from (name, unit, description, depends_on) rows."""
+        for name, unit, description, depends_on in table:
+            setattr(self, name, 0.0)
+            self.register_variable(UnitReal(name, unit, description=description,
+                                            causality=Fmi2Causality.output,
+                                            variability=Fmi2Variability.continuous),
+                                   depends_on=depends_on)
+
     # ------------------------------------------------------------------ modelDescription
     def to_xml(self, model_options: dict[str, Any] | None = None) -> Element:
         """Build modelDescription.xml that passes ``fmpy validate`` without problems."""

@@ -307,7 +307,7 @@ def plot_torque_speed(motor: MotorParams, runs: list[SizingRun], path: Path) -> 
         ax.plot(w, [torque_speed_line(motor.V_max, x, motor) for x in w], "k-", lw=1.5,
                 label=f"+V_max = {motor.V_max:g} V line")
         ax.plot(w, [torque_speed_line(-motor.V_max, x, motor) for x in w], "k--", lw=1.5,
-                label=f"-V_max line")
+                label="-V_max line")
         ax.add_patch(plt.Rectangle((-w_lim, -t_lim), 2 * w_lim, 2 * t_lim, fill=False, ec="tab:red",
                                    ls=":", lw=1.5, label="datasheet box: no-load speed, stall torque"))
         for i, r in enumerate(traced):

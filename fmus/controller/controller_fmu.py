@@ -10,10 +10,9 @@ See docs/fmus/controller.md.
 import math
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 
-from cosim.fmi_support import TvcSlave, UnitReal
+from cosim.fmi_support import TvcSlave
 from cosim.physics.controller import voltage_command, wheel_torques
 from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, ControllerParams, ParameterError, Scenario
 # A communication time within this fraction of a sample period after k * sample_period counts
@@ -71,21 +70,9 @@ class Controller(TvcSlave):
         self._time = 0.0           # [s] current communication time
         self._last_sample = None   # index k of the last sample taken, None before the first
         self._held = (0.0, 0.0, 0.0)
-        fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
-        for name, unit, start, description in _PARAMETERS:
-            setattr(self, name, float(start))
-            self.register_variable(UnitReal(name, unit, description=description, **fixed))
-        for name, unit, description in _INPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(UnitReal(name, unit, description=description,
-                                            causality=Fmi2Causality.input,
-                                            variability=Fmi2Variability.continuous))
-        for name, unit, description, depends_on in _OUTPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(UnitReal(name, unit, description=description,
-                                            causality=Fmi2Causality.output,
-                                            variability=Fmi2Variability.continuous),
-                                   depends_on=depends_on)
+        self.register_real_parameters(_PARAMETERS)
+        self.register_real_inputs(_INPUTS)
+        self.register_real_outputs(_OUTPUTS)
 
     def _params(self) -> ControllerParams:
         """ControllerParams from the parameter variables (known disturbance)."""

@@ -59,30 +59,19 @@ class GimbalMotor(TvcSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._motor = _DEFAULT
-        fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
-        for name, unit, start, description in _PARAMETERS:
-            setattr(self, name, float(start))
-            self.register_variable(UnitReal(name, unit, description=description, **fixed))
+        self.register_real_parameters(_PARAMETERS)
         self.motor_name = ""
         self.register_variable(String(
             "motor_name", description="catalog motor overriding the numeric parameters at "
-            "initialization; empty: use the numeric parameters", **fixed))
+            "initialization; empty: use the numeric parameters",
+            causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
         self.J_reflected = reflected_inertia(_DEFAULT, self.N_g)
         self.register_variable(UnitReal(
             "J_reflected", "kg.m2", causality=Fmi2Causality.calculatedParameter,
             variability=Fmi2Variability.fixed,
             description="rotor inertia on the gimbal axis J_rotor N_g^2: bind the spacecraft's J_drive"))
-        for name, unit, description in _INPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(UnitReal(name, unit, description=description,
-                                            causality=Fmi2Causality.input,
-                                            variability=Fmi2Variability.continuous))
-        for name, unit, description in _OUTPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(UnitReal(name, unit, description=description,
-                                            causality=Fmi2Causality.output,
-                                            variability=Fmi2Variability.continuous),
-                                   depends_on=("V_cmd", "beta_dot"))
+        self.register_real_inputs(_INPUTS)
+        self.register_real_outputs((*row, ("V_cmd", "beta_dot")) for row in _OUTPUTS)
 
     def validate_parameters(self):
         """N_g > 0; a known motor_name, or V_max, tau_stall, I_stall, omega_max > 0, J_rotor, c_f >= 0."""

@@ -11,12 +11,11 @@ import math
 import warnings
 from dataclasses import replace
 
-from pythonfmu import Fmi2Causality, Fmi2Variability
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from cosim.catalog.load import PAPER_MOTOR, load_motor
-from cosim.fmi_support import TvcSlave, UnitReal, rk4_substeps
+from cosim.fmi_support import TvcSlave, rk4_substeps
 from cosim.physics.gimbal_motor import reflected_inertia
 from cosim.physics.params import InitialState, ParameterError, Scenario, SpacecraftParams
 from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs
@@ -94,20 +93,9 @@ class Spacecraft(TvcSlave):
         super().__init__(**kwargs)
         self._x = initial_state(_INIT)
         self._burn = self._coast = _SC
-        fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
-        for name, unit, start, description in _PARAMETERS:
-            setattr(self, name, float(start))
-            self.register_variable(UnitReal(name, unit, description=description, **fixed))
-        for name, unit, description in _INPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(UnitReal(name, unit, description=description,
-                                            causality=Fmi2Causality.input,
-                                            variability=Fmi2Variability.continuous))
-        for name, unit, description in _OUTPUTS:
-            setattr(self, name, 0.0)
-            self.register_variable(UnitReal(name, unit, description=description,
-                                            causality=Fmi2Causality.output,
-                                            variability=Fmi2Variability.continuous), depends_on=())
+        self.register_real_parameters(_PARAMETERS)
+        self.register_real_inputs(_INPUTS)
+        self.register_real_outputs((*row, ()) for row in _OUTPUTS)    # no direct feed-through
 
     def _params(self) -> SpacecraftParams:
         """SpacecraftParams from the parameter variables (thrust on)."""
