@@ -48,10 +48,12 @@ def timed(function, *args, **kwargs) -> float:
 
 
 def trivial_loop(fmu: Path, folder: Path) -> System:
-    """Two test FMUs (first-order lags, no feed-through) in a loop: almost no work per step."""
+    """Two test FMUs (first-order lags, no feed-through) in a loop: almost no work per step.
+
+    The bias keeps every exchanged value changing (a master may skip setting unchanged inputs)."""
     components = {}
     for name in ("a", "b"):
-        c = Component(name, fmu)
+        c = Component(name, fmu, parameters={"bias": 1.0})
         c.connectors = {"u": Connector("u", "input", unit="N.m"), "y_lag": Connector("y_lag", "output", unit="N.m")}
         components[name] = c
     return System("trivial_loop", folder / "trivial_loop.ssd", components,

@@ -169,6 +169,7 @@ class _Coupled:
                 self.slaves[name].exit_initialization()
         self.read = {n: self.slaves[n].make_reader(self.outputs[n]) for n in self.order}
         self.write = {n: self.slaves[n].make_writer(self.inputs[n]) for n in self.order}
+        self.step = {n: self.slaves[n].make_stepper() for n in self.order}
         self.latest = {n: self.read[n]() for n in self.order}
         for _ in self.order:
             for name in self.order:
@@ -238,21 +239,24 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
                                          f"algorithm needs for rollback" for n in no_state], str(system.path))
     names = [(n, v) for n in order for v in coupled.outputs[n]]
     units = {f"{n}.{v}": _unit(coupled.slaves[n].variables[v]) for n, v in names}
-    table = np.full((n_steps + 1, len(names)), np.nan)
+    rows: list[list[float]] = []       # one list per communication point; an array at the end
     iterations = np.zeros(n_steps, dtype=int) if algorithm == "iterative" else None
-    t0, k = system.start_time, 0
+    t0 = system.start_time
 
-    def result(rows):
-        return Result(t0 + np.arange(rows) * step_size,
-                      {f"{n}.{v}": table[:rows, j] for j, (n, v) in enumerate(names)},
-                      units, algorithm, step_size, iterations[:max(rows - 1, 0)] if iterations is not None else None)
+    def result(count):
+        table = np.array(rows[:count], dtype=float).reshape(count, len(names))
+        return Result(t0 + np.arange(count) * step_size,
+                      {f"{n}.{v}": table[:, j] for j, (n, v) in enumerate(names)},
+                      units, algorithm, step_size, iterations[:max(count - 1, 0)] if iterations is not None else None)
 
     def record(row):
-        table[row] = [value for n in order for value in coupled.latest[n]]
-        bad = np.flatnonzero(~np.isfinite(table[row]))
-        if bad.size:
-            n, v = names[bad[0]]
-            raise SimulationError(f"output is {table[row, bad[0]]}", n, v, t0 + row * step_size, result(row))
+        values = [value for n in order for value in coupled.latest[n]]
+        if not math.isfinite(sum(values)):          # NaN and inf propagate through the sum
+            bad = [j for j, value in enumerate(values) if not math.isfinite(value)]
+            if bad:
+                n, v = names[bad[0]]
+                raise SimulationError(f"output is {values[bad[0]]}", n, v, t0 + row * step_size, result(row))
+        rows.append(values)
 
     step = {"jacobi": _jacobi_step, "gauss-seidel": _gauss_seidel_step, "iterative": _iterative_step}[algorithm]
     try:
@@ -279,7 +283,7 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
 
 def _jacobi_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
     for name in coupled.order:
-        coupled.slaves[name].do_step(t, h)
+        coupled.step[name](t, h)
     coupled.latest = {n: coupled.read[n]() for n in coupled.order}
     for name in coupled.order:
         coupled.set_inputs(name, coupled.inputs_for(name))
@@ -289,7 +293,7 @@ def _jacobi_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
 def _gauss_seidel_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
     for name in coupled.order:
         coupled.set_inputs(name, coupled.inputs_for(name))
-        coupled.slaves[name].do_step(t, h)
+        coupled.step[name](t, h)
         coupled.latest[name] = coupled.read[name]()
     return 1
 
@@ -312,7 +316,7 @@ def _iterative_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
                     slaves[n].set_state(states[n])
             for n in order:
                 coupled.set_inputs(n, (0.5 * (start[n] + end[n])).tolist())
-                slaves[n].do_step(t, h)
+                coupled.step[n](t, h)
             coupled.latest = {n: coupled.read[n]() for n in order}
             for n in order:                      # t_{k+1} values through direct feed-through, in order
                 coupled.set_inputs(n, coupled.inputs_for(n))

@@ -17,7 +17,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
 
-FATAL = 4
+WARNING, FATAL = 1, 4
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
 
@@ -44,6 +44,7 @@ class FmuSlave:
         self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self._unzipped),
                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
         self._instantiated = False
+        self._pydll = None
         self._fatal = False
         self._initialized = False
         self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
@@ -104,20 +105,31 @@ class FmuSlave:
     def references(self, names) -> list[int]:
         return [self.variables[n].valueReference for n in names]
 
+    def _raw(self, function: str):
+        """The FMU's C function itself, for hot loops: it skips fmpy's Python wrappers (so its
+        status is checked by ``_check``) and, loaded through ``ctypes.PyDLL``, keeps the GIL, which
+        a Python FMU would otherwise take back on every call (pythonfmu calls into Python)."""
+        if self._pydll is None:
+            self._pydll = ctypes.PyDLL(self._fmu.dll._name)
+        fmpy_function = getattr(self._fmu.dll, function)
+        raw = getattr(self._pydll, function)
+        raw.argtypes, raw.restype = fmpy_function.argtypes, fmpy_function.restype
+        return raw
+
+    def _check(self, function: str, status: int) -> None:
+        if status > WARNING:
+            self._fatal = self._fatal or status >= FATAL
+            raise FmuCallError(function, status, self.name, self.log)
+
     def make_reader(self, names):
         """A function returning the Real values of ``names`` as a list (preallocated call)."""
         n = len(names)
         vr = (ctypes.c_uint * n)(*self.references(names))
         values = (ctypes.c_double * n)()
-        get = self._fmu.fmi2GetReal
-        component = self._fmu.component
+        get, component, check = self._raw("fmi2GetReal"), self._fmu.component, self._check
 
         def read() -> list[float]:
-            try:
-                get(component, vr, n, values)
-            except FMICallException as err:
-                self._fatal = self._fatal or err.status >= FATAL
-                raise FmuCallError(err.function, err.status, self.name, self.log) from None
+            check("fmi2GetReal", get(component, vr, n, values))
             return values[:]
         return read
 
@@ -126,23 +138,23 @@ class FmuSlave:
         n = len(names)
         vr = (ctypes.c_uint * n)(*self.references(names))
         values = (ctypes.c_double * n)()
-        set_ = self._fmu.fmi2SetReal
-        component = self._fmu.component
+        set_, component, check = self._raw("fmi2SetReal"), self._fmu.component, self._check
 
         def write(data) -> None:
             values[:] = data
-            try:
-                set_(component, vr, n, values)
-            except FMICallException as err:
-                self._fatal = self._fatal or err.status >= FATAL
-                raise FmuCallError(err.function, err.status, self.name, self.log) from None
+            check("fmi2SetReal", set_(component, vr, n, values))
         return write
+
+    def make_stepper(self):
+        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false)."""
+        step, component, check = self._raw("fmi2DoStep"), self._fmu.component, self._check
+
+        def do_step(t: float, h: float) -> None:
+            check("fmi2DoStep", step(component, t, h, 0))
+        return do_step
 
     def get_real(self, names) -> list[float]:
         return self._call("getReal", self.references(names))
-
-    def do_step(self, t: float, h: float) -> None:
-        self._call("doStep", t, h)
 
     def get_state(self):
         return self._call("getFMUstate")

@@ -1,6 +1,6 @@
 """Test-only FMU that fails on demand: NaN output, step discarded, or an exception (fatal).
 
-y_lag: first-order lag of u (no direct feed-through); y_direct = gain u (direct feed-through).
+y_lag: first-order lag of u + bias (no direct feed-through); y_direct = gain u (direct feed-through).
 """
 
 import math
@@ -15,11 +15,12 @@ class Faulty(TvcSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.gain, self.t_nan, self.t_discard, self.t_fatal = 1.0, 1e9, 1e9, 1e9
+        self.gain, self.bias, self.t_nan, self.t_discard, self.t_fatal = 1.0, 0.0, 1e9, 1e9, 1e9
         self.u, self.y_lag, self.y_direct = 0.0, 0.0, 0.0
         self._lag = 0.0
         fixed = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
         self.register_variable(UnitReal("gain", "1", **fixed))
+        self.register_variable(UnitReal("bias", "N.m", **fixed))
         for name in ("t_nan", "t_discard", "t_fatal"):
             self.register_variable(UnitReal(name, "s", **fixed))
         self.register_variable(UnitReal("u", "N.m", causality=Fmi2Causality.input,
@@ -39,5 +40,5 @@ class Faulty(TvcSlave):
         if end > self.t_discard:
             self.log(f"faulty: deliberate discard at t = {end}")
             return False
-        self._lag = math.nan if end > self.t_nan else self._lag + step_size * (self.u - self._lag)
+        self._lag = math.nan if end > self.t_nan else self._lag + step_size * (self.u + self.bias - self._lag)
         return True
