@@ -58,7 +58,21 @@ def _mv(A: Mat, v: Vec) -> Vec:
 
 
 def _sum(*vectors: Vec) -> Vec:
-    return tuple(map(sum, zip(*vectors)))
+    return (sum(v[0] for v in vectors), sum(v[1] for v in vectors), sum(v[2] for v in vectors))
+
+
+def _dot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _inverse(A: Mat) -> Mat:
+    """Inverse of a 3x3 matrix by its adjugate (A is the positive definite composite inertia)."""
+    (a, b, c), (d, e, f), (g, h, i) = A
+    cofactors = ((e * i - f * h, c * h - b * i, b * f - c * e),
+                 (f * g - d * i, a * i - c * g, c * d - a * f),
+                 (d * h - e * g, b * g - a * h, a * e - b * d))
+    det = a * cofactors[0][0] + b * cofactors[1][0] + c * cofactors[2][0]
+    return tuple(_scale(1.0 / det, row) for row in cofactors)
 
 
 def _scale(k: float, v: Vec) -> Vec:
@@ -101,7 +115,7 @@ def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, ta
                   M_ox: float, p: SpacecraftParams) -> tuple[Vec, float]:
     """Body angular acceleration [rad/s^2] and gimbal acceleration beta_ddot [rad/s^2].
 
-    Solves the 4x4 mass-matrix system of the module docstring. ``h_rw_B`` and ``tau_rw_B`` are
+    Solves the symmetric positive definite 4x4 mass-matrix system of the module docstring. ``h_rw_B`` and ``tau_rw_B`` are
     3-vectors [N.m.s], [N.m] (z components zero for the paper's two wheels).
     """
     g = geometry(beta, p)
@@ -111,12 +125,13 @@ def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, ta
     transport = (0.0, beta_dot * w[2], -beta_dot * w[1])   # w x beta_dot e_x: relative rate, inertially
     r_ddot_bias = _sum(_cross(w, _cross(w, g.rho_so)), _cross(transport, c), _cross(w_n, _cross(w_n, c)))
 
-    # mass matrix: -M [r x]^2 = M (|r|^2 I - r r^T);  [r x][c x] e_x = r x (c x e_x)
-    r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2]
-    coupling = _sum(g.I_n[0], _scale(-M, _cross(r, (0.0, c[2], -c[1]))))
-    mass = [[g.I_s[i][j] + g.I_n[i][j] + M * ((r2 if i == j else 0.0) - r[i] * r[j]) for j in range(3)]
-            + [coupling[i]] for i in range(3)]
-    mass.append([*coupling, g.I_n[0][0] + M * (c[1] ** 2 + c[2] ** 2) + p.J_drive])
+    # mass matrix [[M11, m12], [m12^T, m22]]: M11 = I_s + I_n - M [r x]^2 = I_s + I_n + M (|r|^2 I - r r^T),
+    # m12 = I_n e_x - M [r x][c x] e_x = I_n e_x - M r x (c x e_x), m22 = I_n,xx + M |e_x x c|^2 + J_drive
+    r2 = _dot(r, r)
+    M11 = tuple(tuple(g.I_s[i][j] + g.I_n[i][j] + M * ((r2 if i == j else 0.0) - r[i] * r[j]) for j in range(3))
+                for i in range(3))
+    m12 = _sum(g.I_n[0], _scale(-M, _cross(r, (0.0, c[2], -c[1]))))
+    m22 = g.I_n[0][0] + M * (c[1] ** 2 + c[2] ** 2) + p.J_drive
 
     nozzle_bias = _sum(_mv(g.I_n, transport), _cross(w_n, _mv(g.I_n, w_n)))
     body = _sum(_cross(_sum(_scale(M / p.m_n, r), g.rho_T), g.F), p.tau_couple_B, tuple(tau_rw_B),
@@ -124,8 +139,11 @@ def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, ta
                 _scale(-M, _cross(r, r_ddot_bias)))
     joint = (M_ox + _cross(_sum(_scale(M / p.m_n, c), g.rho_T), g.F)[0]
              - nozzle_bias[0] - M * _cross(c, r_ddot_bias)[0])
-    *omega_dot, beta_ddot = np.linalg.solve(mass, [*body, joint]).tolist()
-    return tuple(omega_dot), beta_ddot
+    # block elimination (Schur complement of M11): beta_ddot first, then omega_dot
+    M11_inv = _inverse(M11)
+    z_body, z_coupling = _mv(M11_inv, body), _mv(M11_inv, m12)
+    beta_ddot = (joint - _dot(m12, z_body)) / (m22 - _dot(m12, z_coupling))
+    return _sum(z_body, _scale(-beta_ddot, z_coupling)), beta_ddot
 
 
 def thrust_deviation(dcm_NB: np.ndarray, beta: float) -> float:
