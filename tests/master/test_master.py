@@ -210,3 +210,22 @@ def test_ssp_written_by_build_is_what_libcosim_reads(paper_build):
     assert "<ssd:SystemStructureDescription" in ssd and "<ssv:Parameter name=\"m_s\">" in ssd
     assert 'numWorkerThreads="0"' in ssd and "<osp:FixedStepAlgorithm" in ssd
     assert "spacecraft.m_s" not in ssd                          # names relative to their component
+
+
+def test_parameter_binding_from_an_ssv_file(paper_build, tmp_path):
+    """ParameterBindings with source="*.ssv" (names relative to the component) are applied."""
+    shutil.copy(paper_build / "faulty.fmu", tmp_path)
+    write_ssd(faulty_system(tmp_path), tmp_path / "faulty.ssd")
+    (tmp_path / "faulty.ssv").write_text(
+        '<ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+        'version="1.0" name="biased"><ssv:Parameters>'
+        '<ssv:Parameter name="bias"><ssv:Real value="2.0"/></ssv:Parameter>'
+        '</ssv:Parameters></ssv:ParameterSet>')
+    text = (tmp_path / "faulty.ssd").read_text().replace(
+        "</ssd:Connectors>", '</ssd:Connectors><ssd:ParameterBindings><ssd:ParameterBinding source="faulty.ssv"/>'
+                             '</ssd:ParameterBindings>', 1)
+    (tmp_path / "faulty.ssd").write_text(text)
+    system = read_system(tmp_path / "faulty.ssd")
+    assert system.components["faulty"].parameters == {"bias": 2.0}
+    result = simulate(system, overrides={"faulty.u": 0.0})
+    assert result["faulty.y_lag"][-1] == pytest.approx(2.0 * (1 - 0.99 ** 100))
