@@ -224,7 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("system", nargs="?", help=".ssp archive or .ssd file (default: build/tvc_paper.ssp)")
     run.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
     run.add_argument("--step", type=float, help="macro step [s] (default: the system's)")
-    run.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel")
+    run.add_argument("--algorithm", choices=ALGORITHMS, default="iterative",
+                     help="iterative (default: second order, within 1 %% of the reference at 1 ms), "
+                          "gauss-seidel (about 4x faster, first order) or jacobi (libcosim's sequence)")
     run.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
                      help="override a parameter or set an input (repeatable)")
     run.add_argument("--out", metavar="CSV", help="write every recorded output to CSV")

@@ -327,6 +327,8 @@ def _iterative_step(coupled: _Coupled, t, h, tolerance, max_iterations) -> int:
             scaled = {n: np.abs(new_end[n] - end[n]) / (tolerance * (1.0 + np.abs(new_end[n])))
                       for n in order if len(new_end[n])}
             end = new_end
+            if not scaled or not all(np.isfinite(v).all() for v in scaled.values()):
+                return iteration                 # nothing to iterate, or a NaN for record() to name
             worst = max(scaled, key=lambda n: scaled[n].max())
             if scaled[worst].max() <= 1.0:
                 coupled.increments = {n: end[n] - start[n] for n in order}

@@ -15,7 +15,7 @@ def test_run_json_matches_the_paper_command_shape(paper_build, tmp_path, capsys)
     result = json.loads(capsys.readouterr().out)
     assert set(result) == {"table2", "table3", "reading"}
     assert set(result["table3"]) == {"V_max_V", "omega_em_max_rad_s", "tau_em_max_Nm", "I_em_max_A"}
-    assert result["reading"]["algorithm"] == "gauss-seidel" and result["reading"]["step_size_s"] == 1e-3
+    assert result["reading"]["algorithm"] == "iterative" and result["reading"]["step_size_s"] == 1e-3
     header = csv.read_text().splitlines()[0]
     assert header.startswith("t [s],spacecraft.phi [rad]") and "gimbal_motor.current [A]" in header
     assert len(np.loadtxt(csv, delimiter=",", skiprows=1)) == 1001

@@ -229,3 +229,19 @@ def test_parameter_binding_from_an_ssv_file(paper_build, tmp_path):
     assert system.components["faulty"].parameters == {"bias": 2.0}
     result = simulate(system, overrides={"faulty.u": 0.0})
     assert result["faulty.y_lag"][-1] == pytest.approx(2.0 * (1 - 0.99 ** 100))
+
+
+def test_nan_reaching_a_connection_is_named_with_the_iterative_algorithm(paper_build):
+    """A NaN that feeds another FMU is reported as a NaN output, not as a failed fixed point."""
+    components = {}
+    for name in ("a", "b"):
+        c = Component(name, paper_build / "faulty.fmu", parameters={"t_nan": 0.5} if name == "a" else {})
+        c.connectors = {"u": Connector("u", "input"), "y_lag": Connector("y_lag", "output")}
+        components[name] = c
+    system = System("nan_loop", paper_build / "nan_loop.ssd", components,
+                    [Connection("a", "y_lag", "b", "u"), Connection("b", "y_lag", "a", "u")],
+                    stop_time=1.0, step_size=0.01)
+    with pytest.raises(SimulationError) as err:
+        simulate(system, "iterative")
+    assert (err.value.component, err.value.variable) == ("a", "y_lag")
+    assert err.value.time == pytest.approx(0.51) and len(err.value.result.t) == 51
