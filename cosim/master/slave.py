@@ -106,51 +106,56 @@ class FmuSlave:
         return [self.variables[n].valueReference for n in names]
 
     def _raw(self, function: str):
-        """The FMU's C function itself, for hot loops: it skips fmpy's Python wrappers (so its
-        status is checked by ``_check``) and, loaded through ``ctypes.PyDLL``, keeps the GIL, which
-        a Python FMU would otherwise take back on every call (pythonfmu calls into Python)."""
+        """The FMU's C function itself, for hot loops: no fmpy wrapper (its status is checked by
+        ``_check``), no per-call argument conversion (callers pass ctypes objects), and loaded
+        through ``ctypes.PyDLL`` so that it keeps the GIL a Python FMU would take back."""
         if self._pydll is None:
             self._pydll = ctypes.PyDLL(self._fmu.dll._name)
-        fmpy_function = getattr(self._fmu.dll, function)
         raw = getattr(self._pydll, function)
-        raw.argtypes, raw.restype = fmpy_function.argtypes, fmpy_function.restype
+        raw.restype = ctypes.c_int
         return raw
 
     def _check(self, function: str, status: int) -> None:
-        if status > WARNING:
-            self._fatal = self._fatal or status >= FATAL
-            raise FmuCallError(function, status, self.name, self.log)
+        self._fatal = self._fatal or status >= FATAL
+        raise FmuCallError(function, status, self.name, self.log)
+
+    def _vectors(self, names):
+        n = len(names)
+        return ctypes.c_size_t(n), (ctypes.c_uint * n)(*self.references(names)), (ctypes.c_double * n)()
 
     def make_reader(self, names):
         """A function returning the Real values of ``names`` as a list (preallocated call)."""
-        n = len(names)
-        vr = (ctypes.c_uint * n)(*self.references(names))
-        values = (ctypes.c_double * n)()
-        get, component, check = self._raw("fmi2GetReal"), self._fmu.component, self._check
+        n, vr, values = self._vectors(names)
+        get, component, fail = self._raw("fmi2GetReal"), ctypes.c_void_p(self._fmu.component), self._check
 
         def read() -> list[float]:
-            check("fmi2GetReal", get(component, vr, n, values))
+            status = get(component, vr, n, values)
+            if status > WARNING:
+                fail("fmi2GetReal", status)
             return values[:]
         return read
 
     def make_writer(self, names):
         """A function setting the Real values of ``names`` from a sequence."""
-        n = len(names)
-        vr = (ctypes.c_uint * n)(*self.references(names))
-        values = (ctypes.c_double * n)()
-        set_, component, check = self._raw("fmi2SetReal"), self._fmu.component, self._check
+        n, vr, values = self._vectors(names)
+        set_, component, fail = self._raw("fmi2SetReal"), ctypes.c_void_p(self._fmu.component), self._check
 
         def write(data) -> None:
             values[:] = data
-            check("fmi2SetReal", set_(component, vr, n, values))
+            status = set_(component, vr, n, values)
+            if status > WARNING:
+                fail("fmi2SetReal", status)
         return write
 
     def make_stepper(self):
         """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false)."""
-        step, component, check = self._raw("fmi2DoStep"), self._fmu.component, self._check
+        step, component, fail = self._raw("fmi2DoStep"), ctypes.c_void_p(self._fmu.component), self._check
+        double, false = ctypes.c_double, ctypes.c_int(0)
 
         def do_step(t: float, h: float) -> None:
-            check("fmi2DoStep", step(component, t, h, 0))
+            status = step(component, double(t), double(h), false)
+            if status > WARNING:
+                fail("fmi2DoStep", status)
         return do_step
 
     def get_real(self, names) -> list[float]:
