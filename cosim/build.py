@@ -201,7 +201,7 @@ def run_isolated(source: str, payload: Any = None, timeout: float = 120.0) -> An
     source : str
         Code to run with ``python -I`` in an empty working directory. It sees
         ``PAYLOAD`` (the JSON-decoded ``payload``) and calls ``emit(obj)``
-        once to return a JSON-serializable result.
+        once, last, to return a JSON-serializable result; the process ends there.
     payload : Any
         JSON-serializable input for the code.
     timeout : float
@@ -217,11 +217,14 @@ def run_isolated(source: str, payload: Any = None, timeout: float = 120.0) -> An
     RuntimeError
         If the process fails (including crashes) or emits nothing.
     """
+    # emit() ends the process without interpreter finalization: FMU instances a check leaves
+    # open (after fmi2Fatal they must not be freed) are then never torn down after Python is.
     prelude = (
-        "import json, sys\n"
+        "import json, os, sys\n"
         "assert 'cosim' not in sys.modules\n"
         "PAYLOAD = json.loads(sys.stdin.read())\n"
         f"def emit(obj):\n    print({_RESULT_TAG!r} + json.dumps(obj), flush=True)\n"
+        "    sys.stderr.flush()\n    os._exit(0)\n"
     )
     with tempfile.TemporaryDirectory(prefix="tvc_run_") as cwd:
         proc = subprocess.run([sys.executable, "-I", "-c", prelude + source], input=json.dumps(payload),
