@@ -20,51 +20,20 @@ from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
 from cosim.build import ROOT, build_fmus, physics_hash, run_isolated
 from cosim.fmi_support import TvcSlave, UnitReal, rk4_substeps, si_exponents
+from tests.fmus.harness import HARNESS
 
 TOY = Path(__file__).parent / "toy" / "toy_fmu.py"
 DEFAULTS = {"mass": 2.0, "damping": 0.3, "stiffness": 5.0, "x0": 0.1, "v0": -0.2}
 
-# fmpy harness shared by the isolated runs: open(path, name, logging) -> (fmu, vr, messages)
-FMPY_HARNESS = r'''
-from ctypes import byref
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import (FMU2Slave, calloc, free, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-from fmpy.logging import addLoggerProxy
+# the toy's inputs and outputs, on top of the shared fmpy harness of the isolated runs
+TOY_HARNESS = HARNESS + r'''
+TOY_OUT = ["position", "accel_demand"]
 
-_KEEP = []
+def outputs(f):
+    return f.get(TOY_OUT)
 
-def open_fmu(path, name, params=None):
-    messages = []
-    def logger(env, instance, status, category, message):
-        messages.append([int(status), (category or b"").decode(), message.decode()])
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))
-    _KEEP.append((callbacks, logger))
-    md = read_model_description(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
-                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    fmu.instantiate(callbacks=callbacks, loggingOn=True)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    for key, value in (params or {}).items():
-        fmu.setReal([vr[key]], [value])
-    return fmu, vr, messages
-
-def outputs(fmu, vr):
-    return fmu.getReal([vr["position"], vr["accel_demand"]])
-
-def run(fmu, vr, n, t0=0.0, h=1e-3):
-    rows = []
-    for i in range(n):
-        fmu.setReal([vr["force"]], [0.25 * (i + 1)])
-        fmu.doStep(t0 + i * h, h)
-        rows.append(outputs(fmu, vr))
-    return rows
+def run(f, n, t0=0.0, h=1e-3):
+    return f.run([[t0 + i * h, h, {"force": 0.25 * (i + 1)}] for i in range(n)], TOY_OUT)
 '''
 
 
@@ -132,16 +101,16 @@ def test_model_structure(model_description):
 # ---------------------------------------------------------------- runtime (isolated fmpy)
 def test_outputs_after_initialization_feedthrough_and_own_cosim(toy_fmu):
     params = {"mass": 4.0, "x0": 0.3, "v0": 0.7, "force": 1.5}
-    result = run_isolated(FMPY_HARNESS + r'''
+    result = run_isolated(TOY_HARNESS + r'''
 import sys
-fmu, vr, messages = open_fmu(PAYLOAD["fmu"], "toy", PAYLOAD["params"])
-fmu.exitInitializationMode()
-init = outputs(fmu, vr)
-fmu.setReal([vr["force"]], [-2.0])           # no doStep: only the feed-through output may change
-after_set = outputs(fmu, vr)
-emit({"init": init, "after_set": after_set, "messages": messages,
-      "hash": fmu.getString([vr["physics_hash"]])[0].decode(),
-      "cosim": sys.modules["cosim"].__file__, "unzip": str(fmu.unzipDirectory)})
+f = open_fmu(PAYLOAD["fmu"], "toy", PAYLOAD["params"])
+f.fmu.exitInitializationMode()
+init = outputs(f)
+f.set({"force": -2.0})                        # no doStep: only the feed-through output may change
+after_set = outputs(f)
+emit({"init": init, "after_set": after_set, "messages": f.messages,
+      "hash": f.fmu.getString([f.vr["physics_hash"]])[0].decode(),
+      "cosim": running_cosim(), "unzip": str(f.fmu.unzipDirectory)})
 ''', {"fmu": str(toy_fmu), "params": params})
     p = {**DEFAULTS, **params}
     assert result["init"] == reference_outputs(p["x0"], p["v0"], p["force"], p)
@@ -152,19 +121,19 @@ emit({"init": init, "after_set": after_set, "messages": messages,
 
 
 def test_state_get_set_and_serialize_round_trip(toy_fmu):
-    result = run_isolated(FMPY_HARNESS + r'''
-fmu, vr, _ = open_fmu(PAYLOAD["fmu"], "a", {"mass": 3.0})
-fmu.exitInitializationMode()
-run(fmu, vr, 2)                       # mid sample-and-hold period: counter and held force matter
-state = fmu.getFMUstate()
-blob = fmu.serializeFMUstate(state)
-first = run(fmu, vr, 7, t0=2e-3)
-fmu.setFMUstate(state)
-again = run(fmu, vr, 7, t0=2e-3)
-other, vr_b, _ = open_fmu(PAYLOAD["fmu"], "b", {"mass": 9.0})   # different parameters
-other.exitInitializationMode()
-other.setFMUstate(other.deSerializeFMUstate(blob))
-restored = run(other, vr_b, 7, t0=2e-3)
+    result = run_isolated(TOY_HARNESS + r'''
+a = open_fmu(PAYLOAD["fmu"], "a", {"mass": 3.0})
+a.fmu.exitInitializationMode()
+run(a, 2)                             # mid sample-and-hold period: counter and held force matter
+state = a.fmu.getFMUstate()
+blob = a.fmu.serializeFMUstate(state)
+first = run(a, 7, t0=2e-3)
+a.fmu.setFMUstate(state)
+again = run(a, 7, t0=2e-3)
+b = open_fmu(PAYLOAD["fmu"], "b", {"mass": 9.0})               # different parameters
+b.fmu.exitInitializationMode()
+b.fmu.setFMUstate(b.fmu.deSerializeFMUstate(blob))
+restored = run(b, 7, t0=2e-3)
 emit({"first": first, "again": again, "restored": restored, "size": len(blob)})
 ''', {"fmu": str(toy_fmu)})
     assert result["again"] == result["first"]
@@ -174,14 +143,14 @@ emit({"first": first, "again": again, "restored": restored, "size": len(blob)})
 
 @pytest.mark.parametrize("mass, shown", [(-1.0, "-1.0"), (math.nan, "nan")])
 def test_bad_parameter_fails_initialization_with_logged_reason(toy_fmu, mass, shown):
-    result = run_isolated(FMPY_HARNESS + r'''
-fmu, vr, messages = open_fmu(PAYLOAD["fmu"], "toy", {"mass": PAYLOAD["mass"]})
+    result = run_isolated(TOY_HARNESS + r'''
+f = open_fmu(PAYLOAD["fmu"], "toy", {"mass": PAYLOAD["mass"]})
 try:
-    fmu.exitInitializationMode()
+    f.fmu.exitInitializationMode()
     error = None
 except Exception as exc:                      # fmpy raises FMICallException on fmi2Fatal
     error = str(exc)
-emit({"error": error, "messages": messages})  # no further FMI calls after fmi2Fatal
+emit({"error": error, "messages": f.messages})  # no further FMI calls after fmi2Fatal
 ''', {"fmu": str(toy_fmu), "mass": mass})
     assert "fmi2ExitInitializationMode failed with status 4" in result["error"]
     errors = [text for status, _, text in result["messages"] if status == 3]
@@ -190,10 +159,10 @@ emit({"error": error, "messages": messages})  # no further FMI calls after fmi2F
 
 def test_host_cosim_shadows_the_fmu_copy(toy_fmu):
     """Evidence: a process that imported cosim first runs the FMU on that copy (and is warned)."""
-    result = run_isolated(f"sys.path.insert(0, {str(ROOT)!r})\nimport cosim.fmi_support\n" + FMPY_HARNESS + r'''
-fmu, vr, messages = open_fmu(PAYLOAD["fmu"], "toy")
-fmu.exitInitializationMode()
-emit({"messages": messages, "cosim": sys.modules["cosim"].__file__})
+    result = run_isolated(f"sys.path.insert(0, {str(ROOT)!r})\nimport cosim.fmi_support\n" + TOY_HARNESS + r'''
+f = open_fmu(PAYLOAD["fmu"], "toy")
+f.fmu.exitInitializationMode()
+emit({"messages": f.messages, "cosim": running_cosim()})
 ''', {"fmu": str(toy_fmu)})
     assert Path(result["cosim"]) == ROOT / "cosim" / "__init__.py"
     warnings = [text for status, _, text in result["messages"] if status == 1]
