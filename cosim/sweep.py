@@ -33,15 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.catalog.load import CATALOG_PATH, load_catalog
+from cosim.catalog.load import CATALOG_PATH, load_catalog, read_toml
 from cosim.physics.spacecraft import offset_disturbance
 from cosim.scenario import MISALIGNMENT, PAPER_MOTOR, disturbance_geometry, paper_scenario
 from cosim.sizing import ENGINES, GAINS, QUANTITIES, assess, check, fmu_dir, motor_scenario, run
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 OFFSET_KINDS = ("none", "body", "thrust-point", "couple")
 SPACECRAFT_FIELDS = ("m_s", "m_n", "I_s1", "I_s2", "I_n1", "I_n2", "z_s", "z_n", "x_s", "y_s", "F_T")
@@ -254,13 +249,7 @@ def _check_distribution(name: str, spec, where: str, catalog: dict) -> list[str]
 
 def load_study(path: str | Path) -> Study:
     """Read and validate a study TOML file."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SweepError(f"study file not found: {path}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise SweepError(f"study file {path} is not valid TOML: {err}") from None
+    data = read_toml(path, "study file", SweepError)
     return parse_study(data, str(path))
 
 

@@ -63,15 +63,20 @@ def _to_si(name: str, entry: dict) -> MotorParams:
     )
 
 
+def read_toml(path: str | Path, what: str, error: type[Exception]) -> dict:
+    """The parsed TOML file ``path``; a missing or malformed file raises ``error`` naming ``what``."""
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise error(f"{what} not found: {path}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{what} {path} is not valid TOML: {err}") from None
+
+
 def load_catalog(path: str | Path = CATALOG_PATH) -> dict[str, MotorParams]:
     """All motors of a catalog file, by name, in SI. Raises CatalogError listing every problem."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise CatalogError(f"motor catalog not found: {path}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise CatalogError(f"motor catalog {path} is not valid TOML: {err}") from None
+    data = read_toml(path, "motor catalog", CatalogError)
     problems = [p for name, entry in data.items() for p in _checked(name, entry)]
     if problems:
         raise CatalogError(f"{path}: " + "; ".join(problems))
