@@ -17,7 +17,7 @@ from pathlib import Path
 
 from distributed import Client, LocalCluster
 
-from cosim.sweep import parse_study, run_sweep
+from cosim.sizing.sweep import parse_study, run_sweep
 
 
 def _trivial(x):
@@ -38,7 +38,7 @@ def measure(workers: int, runs: int, burn_time: float) -> dict:
             Client(cluster) as client:
         client.wait_for_workers(workers)
         startup = time.perf_counter() - start
-        client.run(lambda: __import__("cosim.sweep"))          # imports done in every worker
+        client.run(lambda: __import__("cosim.sizing.sweep"))          # imports done in every worker
         round_trips = []
         for i in range(100):
             t0 = time.perf_counter()

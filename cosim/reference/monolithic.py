@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from cosim.physics import controller, gimbal_motor, spacecraft
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import Scenario
-from cosim.trajectory import SIGNALS, Trajectory
+from cosim.reference.trajectory import SIGNALS, Trajectory
 
 METHOD = "DOP853"
 RTOL = 1e-10

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
-from cosim.fmi_support import TvcSlave
+from cosim.fmi.slave import TvcSlave
 from cosim.physics.controller import voltage_command, wheel_torques
 from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, ControllerParams, ParameterError, Scenario
 # A communication time within this fraction of a sample period after k * sample_period counts

@@ -15,7 +15,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from cosim.catalog.load import PAPER_MOTOR, load_catalog, load_motor
-from cosim.fmi_support import TvcSlave, UnitReal
+from cosim.fmi.slave import TvcSlave, UnitReal
 from cosim.physics.gimbal_motor import drive, reflected_inertia
 from cosim.physics.params import Scenario
 

@@ -2,7 +2,7 @@
 
 A thin FMI 2.0 co-simulation wrapper around ``cosim.physics.spacecraft``: the 12-state vector
 of ``spacecraft_rhs`` is integrated over each communication step with classical RK4
-(``cosim.fmi_support.rk4_substeps``), n = ceil(h / max_substep) equal substeps, the inputs held
+(``cosim.fmi.slave.rk4_substeps``), n = ceil(h / max_substep) equal substeps, the inputs held
 (zero-order hold). The thrust is F_T for t < T_b and 0 after; a step that crosses T_b is split
 there. The outputs have no direct feed-through. See docs/fmus/spacecraft.md.
 """
@@ -15,7 +15,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from cosim.catalog.load import PAPER_MOTOR, load_motor
-from cosim.fmi_support import TvcSlave, rk4_substeps
+from cosim.fmi.slave import TvcSlave, rk4_substeps
 from cosim.physics.gimbal_motor import reflected_inertia
 from cosim.physics.params import InitialState, ParameterError, Scenario, SpacecraftParams
 from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs

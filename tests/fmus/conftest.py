@@ -6,7 +6,7 @@ from xml.etree import ElementTree
 
 import pytest
 
-from cosim.build import build_fmus
+from cosim.tools.fmu_build import build_fmus
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""FMU-side helpers for the tests of the built FMUs, run through ``cosim.build.run_isolated``.
+"""FMU-side helpers for the tests of the built FMUs, run through ``cosim.tools.fmu_build.run_isolated``.
 
 ``HARNESS`` is Python source prepended to the code of an isolated run (a process that never
 imported the project's ``cosim``). It defines:

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.build import run_isolated
+from cosim.tools.fmu_build import run_isolated
 from cosim.physics.controller import voltage_command, wheel_torques
 from cosim.physics.params import ControllerParams
 from tests.fmus.harness import HARNESS

@@ -1,8 +1,8 @@
-"""Tests of cosim.fmi_support and cosim.build on the toy FMU (tests/fmus/toy/toy_fmu.py).
+"""Tests of cosim.fmi.slave and cosim.tools.fmu_build on the toy FMU (tests/fmus/toy/toy_fmu.py).
 
 The pytest process imports ``cosim``; an FMU loaded here would run the host's
 ``cosim`` instead of its own copy (pythonfmu shares the interpreter). All
-checks that execute the FMU therefore run through ``cosim.build.run_isolated``
+checks that execute the FMU therefore run through ``cosim.tools.fmu_build.run_isolated``
 in a fresh interpreter that never imported the project.
 """
 
@@ -18,8 +18,8 @@ import pytest
 from fmpy.validation import validate_fmu
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
-from cosim.build import ROOT, build_fmus, physics_hash, run_isolated
-from cosim.fmi_support import TvcSlave, UnitReal, rk4_substeps, si_exponents
+from cosim.tools.fmu_build import ROOT, build_fmus, physics_hash, run_isolated
+from cosim.fmi.slave import TvcSlave, UnitReal, rk4_substeps, si_exponents
 from tests.fmus.harness import HARNESS
 
 TOY = Path(__file__).parent / "toy" / "toy_fmu.py"
@@ -159,7 +159,7 @@ emit({"error": error, "messages": f.messages})  # no further FMI calls after fmi
 
 def test_host_cosim_shadows_the_fmu_copy(toy_fmu):
     """Evidence: a process that imported cosim first runs the FMU on that copy (and is warned)."""
-    result = run_isolated(f"sys.path.insert(0, {str(ROOT)!r})\nimport cosim.fmi_support\n" + TOY_HARNESS + r'''
+    result = run_isolated(f"sys.path.insert(0, {str(ROOT)!r})\nimport cosim.fmi.slave\n" + TOY_HARNESS + r'''
 f = open_fmu(PAYLOAD["fmu"], "toy")
 f.fmu.exitInitializationMode()
 emit({"messages": f.messages, "cosim": running_cosim()})

@@ -2,7 +2,7 @@
 
 import pytest
 
-from cosim.build import ROOT
+from cosim.tools.fmu_build import ROOT
 
 DOCS = ROOT / "docs" / "fmus"
 HEADER = "| name | causality | variability | unit | description | sign convention |"

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from cosim.build import run_isolated
+from cosim.tools.fmu_build import run_isolated
 from cosim.catalog.load import load_catalog, load_motor
 from cosim.physics.gimbal_motor import drive, reflected_inertia
 from tests.fmus.harness import HARNESS

@@ -11,7 +11,7 @@ main thread (with a worker pool they run on a libcosim worker thread).
 
 import pytest
 
-from cosim.build import run_isolated
+from cosim.tools.fmu_build import run_isolated
 from tests.fmus.harness import HARNESS
 
 N_STEPS = 300

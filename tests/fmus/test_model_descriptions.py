@@ -7,7 +7,7 @@ import sys
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim.build import (DEFAULT_SCRIPTS, ROOT, build_all, build_fmus, check_stamps, fmu_stamp,
+from cosim.tools.fmu_build import (DEFAULT_SCRIPTS, ROOT, build_all, build_fmus, check_stamps, fmu_stamp,
                          physics_hash, run_isolated, shipped_files)
 from tests.fmus.harness import HARNESS
 

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.build import run_isolated
+from cosim.tools.fmu_build import run_isolated
 from cosim.physics.params import InitialState, SpacecraftParams
 from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs
 from tests.fmus.harness import HARNESS

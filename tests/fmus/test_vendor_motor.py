@@ -1,4 +1,4 @@
-"""Tests of the C gearmotor FMU (fmus/vendor_motor_c, built by cosim.vendor_build).
+"""Tests of the C gearmotor FMU (fmus/vendor_motor_c, built by cosim.tools.vendor_build).
 
 The FMU is native code, so it runs in this process through fmpy (no interpreter isolation is
 needed, unlike the pythonfmu FMUs). It is built once per module.
@@ -24,9 +24,9 @@ from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 from cosim.catalog.load import load_motor
-from cosim.fmi_support import si_exponents
+from cosim.fmi.slave import si_exponents
 from cosim.physics.gimbal_motor import drive, reflected_inertia
-from cosim.vendor_build import SOURCE_DIR, VendorBuildError, build_vendor_motor, compile_binary, read_identity
+from cosim.tools.vendor_build import SOURCE_DIR, VendorBuildError, build_vendor_motor, compile_binary, read_identity
 
 # Vendor defaults (FAULHABER 3890 CR 18 V class), as in vendor_motor_model.c.
 DEFAULTS = {
@@ -189,7 +189,7 @@ def test_guid_mismatch_is_caught_at_build(tmp_path):
 
 
 def test_command_line_build(tmp_path, capsys):
-    from cosim.vendor_build import main
+    from cosim.tools.vendor_build import main
 
     assert main([str(tmp_path)]) == 0
     assert capsys.readouterr().out.strip() == str(tmp_path / "vendor_motor.fmu")

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.build import run_isolated
+from cosim.tools.fmu_build import run_isolated
 from cosim.master import (AlgebraicLoopError, SimulationError, SystemValidationError, read_system,
                           simulate, write_ssd)
 from cosim.master.system import Component, Connection, Connector, System
@@ -88,7 +88,7 @@ def test_initial_values_propagated_before_the_first_step(paper):
 
 def test_iterative_step_converges_and_is_more_accurate(paper):
     from cosim.reference.monolithic import simulate_reference
-    from cosim.scenario import paper_scenario
+    from cosim.catalog.scenarios import paper_scenario
     from dataclasses import replace
     h, T = 4e-3, 2.0
     reference = simulate_reference(replace(paper_scenario(), T_b=T), t_eval=np.arange(501) * h)

@@ -7,7 +7,7 @@ import pytest
 
 from cosim.cli import main
 from cosim.reference.monolithic import simulate_reference
-from cosim.scenario import paper_scenario
+from cosim.catalog.scenarios import paper_scenario
 
 
 @pytest.fixture(scope="module")

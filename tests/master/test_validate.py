@@ -2,7 +2,7 @@
 
 import pytest
 
-from cosim.validate import convergence, plot_convergence
+from cosim.paper.validate import convergence, plot_convergence
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import pytest
 
 from cosim.master import read_system, simulate, write_ssd
 from cosim.master.system import NS
-from cosim.systems import trajectory, vendor_motor_system
+from cosim.tools.systems import trajectory, vendor_motor_system
 
 BURN = 10.0    # [s] the Table 3 peaks all fall in the first 2 s of the burn
 

@@ -5,7 +5,7 @@ import pytest
 
 from cosim.physics.linear import paper_linear_model
 from cosim.reference.monolithic import simulate_linear, simulate_reference
-from cosim.scenario import paper_scenario
+from cosim.catalog.scenarios import paper_scenario
 
 
 @pytest.fixture(scope="module")

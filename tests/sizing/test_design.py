@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 
 from cosim.catalog.load import load_motor
-from cosim.design import UncontrollableError, controllability_rank, design_gains, paper_poles
+from cosim.sizing.design import UncontrollableError, controllability_rank, design_gains, paper_poles
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import ControllerParams
-from cosim.scenario import paper_scenario
+from cosim.catalog.scenarios import paper_scenario
 
 
 def _sorted(eig):

@@ -5,8 +5,8 @@ import pytest
 
 from cosim.catalog.load import load_catalog, load_motor
 from cosim.cli import main
-from cosim.sizing import QUANTITIES, assess, motor_scenario, paper_burn, run, size_one, verdict
-from cosim.trajectory import Trajectory
+from cosim.sizing.cases import QUANTITIES, assess, motor_scenario, paper_burn, run, size_one, verdict
+from cosim.reference.trajectory import Trajectory
 
 LIMITS = {"V": 18.0, "omega_em": 540.0, "tau_em": 2.65, "current": 79.0}
 

@@ -3,7 +3,7 @@ import csv
 import pytest
 
 from cosim.cli import main
-from cosim.sweep import HEADER, SweepError, load_study, parse_study, run_sweep
+from cosim.sizing.sweep import HEADER, SweepError, load_study, parse_study, run_sweep
 
 SMALL = """
 [study]

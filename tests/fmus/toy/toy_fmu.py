@@ -1,4 +1,4 @@
-"""Toy co-simulation slave used only by the tests of cosim.fmi_support.
+"""Toy co-simulation slave used only by the tests of cosim.fmi.slave.
 
 A mass-spring-damper ``m x'' + c x' + k x = F_held``: the force input is
 sampled and held every ``HOLD_STEPS`` communication steps (internal
@@ -11,7 +11,7 @@ force input would cause, a direct feed-through of ``force``.
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
-from cosim.fmi_support import TvcSlave, UnitReal, rk4_substeps
+from cosim.fmi.slave import TvcSlave, UnitReal, rk4_substeps
 
 HOLD_STEPS = 3
 N_SUB = 4

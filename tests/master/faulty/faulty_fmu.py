@@ -7,7 +7,7 @@ import math
 
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
-from cosim.fmi_support import TvcSlave, UnitReal
+from cosim.fmi.slave import TvcSlave, UnitReal
 
 
 class Faulty(TvcSlave):

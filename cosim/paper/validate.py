@@ -10,8 +10,8 @@ import numpy as np
 
 from cosim.master import read_system, simulate
 from cosim.reference.monolithic import simulate_reference
-from cosim.scenario import paper_scenario
-from cosim.systems import trajectory
+from cosim.catalog.scenarios import paper_scenario
+from cosim.tools.systems import trajectory
 
 COMPARED = {"phi": "deg", "theta": "deg", "beta": "deg", "delta_FT": "deg", "V": "V"}
 DEFAULT_STEPS = (10e-3, 5e-3, 2e-3, 1e-3, 0.5e-3)

@@ -31,7 +31,7 @@ def _gears(text: str) -> list[float]:
 
 def cmd_size(args) -> int:
     from cosim.catalog.load import CATALOG_PATH, CatalogError, load_catalog
-    from cosim.sizing import size, table, write_report
+    from cosim.sizing.cases import size, table, write_report
 
     try:
         catalog = load_catalog(args.catalog or CATALOG_PATH)
@@ -73,7 +73,7 @@ def cmd_size(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from cosim.sweep import SweepError, load_study, plot_sweep, run_sweep
+    from cosim.sizing.sweep import SweepError, load_study, plot_sweep, run_sweep
 
     try:
         study = load_study(args.config)
@@ -93,9 +93,9 @@ def cmd_sweep(args) -> int:
 
 def register(subparsers) -> None:
     """Add the sizing and sweep subcommands to the CLI."""
-    from cosim.design import METHODS
-    from cosim.scenario import READINGS
-    from cosim.sizing import ENGINES
+    from cosim.sizing.design import METHODS
+    from cosim.catalog.scenarios import READINGS
+    from cosim.sizing.cases import ENGINES
 
     size = subparsers.add_parser("size", help="size each catalog motor and gear ratio against its datasheet")
     size.add_argument("--motors", nargs="+", default=["all"], metavar="NAME",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.trajectory import Trajectory
+from cosim.reference.trajectory import Trajectory
 
 
 def _figure(rows: int):

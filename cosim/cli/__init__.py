@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.trajectory import PAPER_TABLE2, PAPER_TABLE3
+from cosim.reference.trajectory import PAPER_TABLE2, PAPER_TABLE3
 
 TABLE2_LABELS = {
     "phi_m_deg": "phi_m [deg]", "theta_m_deg": "theta_m [deg]", "beta_m_deg": "beta_m [deg]",
@@ -37,7 +37,7 @@ def format_tables(table2: dict, table3: dict) -> str:
 
 def cmd_paper(args) -> int:
     from cosim.reference.monolithic import simulate_reference
-    from cosim.scenario import paper_scenario, reading_description
+    from cosim.catalog.scenarios import paper_scenario, reading_description
 
     scenario = paper_scenario(args.disturbance, rw_disturbance=args.rw_disturbance)
     with warnings.catch_warnings(record=True) as caught:
@@ -49,7 +49,7 @@ def cmd_paper(args) -> int:
     reading["warnings"] = [str(w.message) for w in caught]
     figures = []
     if args.plots:
-        from cosim.plots import paper_figures
+        from cosim.paper.plots import paper_figures
         figures = [str(p) for p in paper_figures(trajectory, args.plots, label=args.disturbance)]
     if args.json:
         print(json.dumps({"table2": trajectory.table2(), "table3": trajectory.table3(),
@@ -67,7 +67,7 @@ def cmd_paper(args) -> int:
 
 def cmd_linearize(args) -> int:
     from cosim.physics.linear import max_relative_difference, numerical_linear_model, paper_linear_model
-    from cosim.scenario import paper_scenario
+    from cosim.catalog.scenarios import paper_scenario
 
     s = paper_scenario()
     spin = s.initial.omega_BN_B[2]
@@ -104,7 +104,7 @@ DEFAULT_BUILD_DIR = "build"
 
 def ensure_built(out_dir: str) -> Path:
     """Build the FMUs and tvc_paper.ssp into ``out_dir`` unless they are there and current."""
-    from cosim.build import build_all, check_stamps
+    from cosim.tools.fmu_build import build_all, check_stamps
     out = Path(out_dir)
     ssp = out / "tvc_paper.ssp"
     fmus = [out / f"{name}.fmu" for name in ("spacecraft", "gimbal_motor", "controller")]
@@ -114,7 +114,7 @@ def ensure_built(out_dir: str) -> Path:
 
 
 def cmd_build(args) -> int:
-    from cosim.build import build_all
+    from cosim.tools.fmu_build import build_all
     for name, path in build_all(args.out).items():
         print(f"wrote {path}")
     return 0
@@ -135,9 +135,9 @@ def parse_sets(items: list[str]) -> dict:
 
 
 def cmd_run(args) -> int:
-    from cosim.build import check_stamps
+    from cosim.tools.fmu_build import check_stamps
     from cosim.master import SimulationError, SystemValidationError, read_system, simulate
-    from cosim.systems import trajectory
+    from cosim.tools.systems import trajectory
 
     path = args.system or ensure_built(DEFAULT_BUILD_DIR)
     try:
@@ -161,7 +161,7 @@ def cmd_run(args) -> int:
     tr = trajectory(result, system.signals)
     figures = []
     if args.plots:
-        from cosim.plots import paper_figures
+        from cosim.paper.plots import paper_figures
         figures = [str(p) for p in paper_figures(tr, args.plots, label=f"co-simulation, {args.algorithm}")]
     reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
                "stop_time_s": float(result.t[-1]), "overrides": parse_sets(args.set),
@@ -178,7 +178,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from cosim.validate import DEFAULT_STEPS, convergence, plot_convergence
+    from cosim.paper.validate import DEFAULT_STEPS, convergence, plot_convergence
 
     steps = [float(s) for s in args.steps.split(",")] if args.steps else DEFAULT_STEPS
     report = convergence(args.system or ensure_built(DEFAULT_BUILD_DIR), steps, args.algorithm, args.stop)
@@ -199,7 +199,7 @@ def cmd_validate(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from cosim.scenario import READINGS
+    from cosim.catalog.scenarios import READINGS
 
     parser = argparse.ArgumentParser(prog="tvc-cosim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -243,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("--json", action="store_true")
     val.set_defaults(func=cmd_validate)
 
-    from cosim.sizing_cli import register
+    from cosim.cli.sizing import register
     register(sub)
     return parser
 

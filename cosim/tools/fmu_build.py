@@ -20,7 +20,7 @@ from xml.etree import ElementTree
 
 from pythonfmu.builder import FmuBuilder
 
-from cosim.fmi_support import STAMP_FILE
+from cosim.fmi.slave import STAMP_FILE
 
 #: Repository root (the directory holding the ``cosim`` package).
 ROOT = Path(__file__).resolve().parents[1]
@@ -140,8 +140,8 @@ def build_all(out_dir: Path) -> dict[str, Path]:
         ``spacecraft``, ``gimbal_motor``, ``controller``, ``vendor_motor`` -> FMU file;
         ``tvc_paper``, ``tvc_vendor_motor`` -> SSP file.
     """
-    from cosim.systems import write_paper_ssp, write_vendor_ssp   # not shipped in FMUs
-    from cosim.vendor_build import build_vendor_motor
+    from cosim.tools.systems import write_paper_ssp, write_vendor_ssp   # not shipped in FMUs
+    from cosim.tools.vendor_build import build_vendor_motor
 
     built = build_fmus(out_dir)
     built["vendor_motor"] = build_vendor_motor(out_dir)
@@ -163,7 +163,7 @@ def fmu_stamp(fmu_path: str | Path) -> str:
     for variable in root.iter("ScalarVariable"):
         if variable.get("name") == "physics_hash":
             return variable.find("String").get("start")
-    raise ValueError(f"{fmu_path}: no physics_hash variable (not built by cosim.build)")
+    raise ValueError(f"{fmu_path}: no physics_hash variable (not built by cosim.tools.fmu_build)")
 
 
 def check_stamps(fmu_paths: Iterable[str | Path], root: Path = ROOT) -> list[str]:

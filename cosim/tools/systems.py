@@ -12,8 +12,8 @@ import numpy as np
 from cosim.master.system import Component, Connection, Connector, System, write_ssp
 from cosim.physics.gimbal_motor import reflected_inertia
 from cosim.physics.params import Scenario
-from cosim.scenario import paper_scenario
-from cosim.trajectory import Trajectory
+from cosim.catalog.scenarios import paper_scenario
+from cosim.reference.trajectory import Trajectory
 
 SPACECRAFT_OUTPUTS = {"phi": "rad", "theta": "rad", "psi": "rad", "omega_x": "rad/s", "omega_y": "rad/s",
                       "omega_z": "rad/s", "beta": "rad", "beta_dot": "rad/s", "h_rx": "N.m.s",

@@ -1,18 +1,9 @@
-"""FMI 2.0 co-simulation support shared by the tvc-cosim FMUs.
+"""The base slave of the tvc-cosim FMUs: a thin :class:`pythonfmu.Fmi2Slave` that strict importers accept.
 
-This module is shipped inside every FMU (``resources/cosim/fmi_support.py``)
-and therefore imports only pythonfmu, numpy and the standard library.
-
-It turns a thin :class:`pythonfmu.Fmi2Slave` into an FMU that strict
-importers accept:
-
-* :class:`UnitReal` -- a ``Real`` variable that declares its SI unit;
-* :class:`TvcSlave` -- a base slave that writes a clean modelDescription.xml
-  (UnitDefinitions, capability flags, true output dependencies,
-  InitialUnknowns, ``physics_hash`` stamp), saves/restores/serializes the
-  whole instance state, validates parameters at exitInitializationMode and
-  keeps outputs consistent with state and inputs at every read;
-* :func:`rk4_substeps` -- a tiny fixed-step RK4 integrator for ``advance``.
+:class:`TvcSlave` writes a clean modelDescription.xml (UnitDefinitions, capability flags, true
+output dependencies, InitialUnknowns, the ``build_hash`` stamp), saves/restores/serializes the
+whole instance state, validates parameters at exitInitializationMode and keeps outputs
+consistent with state and inputs at every read. Shipped inside every FMU.
 """
 
 from __future__ import annotations
@@ -20,47 +11,22 @@ from __future__ import annotations
 import copy
 import math
 import pickle
-import re
 from abc import abstractmethod
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
-import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import ScalarVariable
 
-#: Name of the stamp file written by ``cosim.build`` into the staged ``cosim/`` package.
+from cosim.fmi.units import UnitReal, si_exponents
+
+#: Name of the stamp file written by ``cosim.tools.fmu_build`` into the staged ``cosim/`` package.
 STAMP_FILE = "PHYSICS_HASH"
 #: ``physics_hash`` value of a slave that does not run from a built FMU.
 UNSTAMPED = "unstamped"
-
-# SI base-unit exponents (FMI 2.0 <BaseUnit> attributes) of the accepted unit symbols.
-_SYMBOLS: dict[str, dict[str, int]] = {
-    "1": {},
-    "kg": {"kg": 1},
-    "m": {"m": 1},
-    "s": {"s": 1},
-    "A": {"A": 1},
-    "K": {"K": 1},
-    "mol": {"mol": 1},
-    "cd": {"cd": 1},
-    "rad": {"rad": 1},
-    "Hz": {"s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "Pa": {"kg": 1, "m": -1, "s": -2},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "W": {"kg": 1, "m": 2, "s": -3},
-    "C": {"s": 1, "A": 1},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
-    "Ohm": {"kg": 1, "m": 2, "s": -3, "A": -2},
-    "Wb": {"kg": 1, "m": 2, "s": -2, "A": -1},
-    "T": {"kg": 1, "s": -2, "A": -1},
-    "H": {"kg": 1, "m": 2, "s": -2, "A": -2},
-}
-_FACTOR = re.compile(r"([A-Za-z]+|1)(-?\d+)?")
 
 # Instance attributes that belong to pythonfmu/TvcSlave plumbing, not to the model state.
 # ``log_queue`` in particular must stay the very list object the C wrapper holds.
@@ -69,68 +35,6 @@ _NOT_STATE = frozenset({
     "license", "version", "copyright", "modelName", "description", "default_experiment",
     "physics_hash", "_depends_on", "_initial_depends_on",
 })
-
-
-def si_exponents(unit: str) -> dict[str, int]:
-    """Return the SI base-unit exponents of a Modelica-style unit string.
-
-    Parameters
-    ----------
-    unit : str
-        Unit such as ``"N.m"``, ``"rad/s"``, ``"kg.m2"``, ``"m/s2"``, ``"1/(N.m.s)"`` or ``"1"``.
-
-    Returns
-    -------
-    dict[str, int]
-        Non-zero exponents keyed by FMI ``BaseUnit`` attribute (kg, m, s, A, K, mol, cd, rad).
-
-    Raises
-    ------
-    ValueError
-        If the string contains an unknown symbol or is malformed.
-    """
-    numerator, _, denominator = unit.partition("/")
-    if denominator.startswith("(") and denominator.endswith(")"):
-        denominator = denominator[1:-1]
-    exponents: dict[str, int] = {}
-    for sign, part in ((1, numerator), (-1, denominator)):
-        if sign == -1 and not part:
-            continue
-        for factor in part.split("."):
-            match = _FACTOR.fullmatch(factor)
-            if match is None or match.group(1) not in _SYMBOLS:
-                raise ValueError(f"unknown unit {unit!r}: cannot parse factor {factor!r}")
-            power = sign * int(match.group(2) or 1)
-            for base, exponent in _SYMBOLS[match.group(1)].items():
-                exponents[base] = exponents.get(base, 0) + power * exponent
-    return {base: exponent for base, exponent in exponents.items() if exponent}
-
-
-class UnitReal(Real):
-    """A pythonfmu ``Real`` variable that declares its SI unit.
-
-    Parameters
-    ----------
-    name : str
-        Variable name (also the attribute name on the slave, see pythonfmu).
-    unit : str
-        SI unit string, e.g. ``"N.m"``, ``"rad/s"``, ``"1"`` for dimensionless.
-    start : float, optional
-        Start value; pythonfmu fills it from the attribute when required.
-    **kwargs
-        ``causality``, ``variability``, ``initial``, ``description``, ``getter``, ``setter``.
-    """
-
-    def __init__(self, name: str, unit: str, start: float | None = None, **kwargs: Any):
-        super().__init__(name, start=start, **kwargs)
-        si_exponents(unit)
-        self.unit = unit
-
-    def to_xml(self) -> Element:
-        """Return the ``<ScalarVariable>`` element with ``unit`` set on its ``<Real>`` child."""
-        node = super().to_xml()
-        node.find("Real").set("unit", self.unit)
-        return node
 
 
 def _read_stamp(directory: Path) -> str:
@@ -459,40 +363,3 @@ def _effective_initial(var: ScalarVariable) -> Fmi2Initial:
     if var.variability == Fmi2Variability.constant:
         return Fmi2Initial.exact
     return Fmi2Initial.calculated
-
-
-def rk4_substeps(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray, h: float,
-                 n_sub: int, *args: Any) -> np.ndarray:
-    """Integrate ``dx/dt = rhs(t, x, *args)`` over ``[t, t + h]`` with classical RK4.
-
-    Parameters
-    ----------
-    rhs : callable
-        Right-hand side ``rhs(t, x, *args) -> dx/dt`` (state units per s).
-    t : float
-        Start time [s].
-    x : numpy.ndarray
-        State at ``t``; not modified.
-    h : float
-        Interval length [s].
-    n_sub : int
-        Number of equal RK4 substeps, ``dt = h / n_sub``.
-    *args
-        Extra arguments passed to ``rhs`` (held inputs, parameters).
-
-    Returns
-    -------
-    numpy.ndarray
-        State at ``t + h``. Local error O(dt**5) per substep, global error
-        O(dt**4) over the interval, for smooth ``rhs`` with inputs held constant.
-    """
-    dt = h / n_sub
-    x = np.asarray(x, dtype=float)
-    for i in range(n_sub):
-        ti = t + i * dt
-        k1 = rhs(ti, x, *args)
-        k2 = rhs(ti + 0.5 * dt, x + 0.5 * dt * k1, *args)
-        k3 = rhs(ti + 0.5 * dt, x + 0.5 * dt * k2, *args)
-        k4 = rhs(ti + dt, x + dt * k3, *args)
-        x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x

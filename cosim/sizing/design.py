@@ -79,7 +79,7 @@ def controllability_rank(A: np.ndarray, B: np.ndarray, rtol: float | None = None
 
 def paper_poles() -> np.ndarray:
     """Closed-loop poles [1/s] of the paper's design: eig(A - B K), FAULHABER 3890 CR, N_g = 10."""
-    from cosim.scenario import paper_scenario
+    from cosim.catalog.scenarios import paper_scenario
     s = paper_scenario()
     model = paper_linear_model(s.spacecraft, s.motor, s.N_g, s.controller.spin)
     K = np.asarray(ControllerParams().K)[None, :]

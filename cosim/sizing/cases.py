@@ -1,6 +1,6 @@
 """Motor sizing: run the paper burn with each motor and gear ratio and check it against its datasheet.
 
-For one motor and gear ratio N_g: design K for that motor (``cosim.design``), run the paper's
+For one motor and gear ratio N_g: design K for that motor (``cosim.sizing.design``), run the paper's
 Section 4 burn (``paper_scenario``) with the motor, gear and K replaced and the voltage limit set
 to the motor's V_max, then compare the peaks of |V|, |omega_em|, |tau_em| and |current| with
 V_max, the no-load speed, the stall torque and the stall current (margin = (limit - peak) / limit).
@@ -24,11 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.design import design_gains
+from cosim.sizing.design import design_gains
 from cosim.physics.gimbal_motor import torque_speed_line
 from cosim.physics.params import ControllerParams, MotorParams, Scenario
-from cosim.scenario import paper_scenario
-from cosim.trajectory import Trajectory
+from cosim.catalog.scenarios import paper_scenario
+from cosim.reference.trajectory import Trajectory
 
 ENGINES = ("reference", "cosim")
 GAINS = ("design", "paper")
@@ -114,7 +114,7 @@ def run(scenario: Scenario, engine: str = "reference", fmus: Path | None = None)
         return simulate_reference(scenario)
     if engine == "cosim":
         from cosim.master import simulate
-        from cosim.systems import paper_system, trajectory
+        from cosim.tools.systems import paper_system, trajectory
         system = paper_system(fmus or fmu_dir(), scenario)
         return trajectory(simulate(system, "gauss-seidel", step_size=COSIM_STEP), system.signals)
     raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")

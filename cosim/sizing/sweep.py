@@ -35,8 +35,8 @@ import numpy as np
 
 from cosim.catalog.load import CATALOG_PATH, load_catalog, read_toml
 from cosim.physics.spacecraft import offset_disturbance
-from cosim.scenario import MISALIGNMENT, PAPER_MOTOR, disturbance_geometry, paper_scenario
-from cosim.sizing import ENGINES, GAINS, QUANTITIES, assess, check, fmu_dir, motor_scenario, run
+from cosim.catalog.scenarios import MISALIGNMENT, PAPER_MOTOR, disturbance_geometry, paper_scenario
+from cosim.sizing.cases import ENGINES, GAINS, QUANTITIES, assess, check, fmu_dir, motor_scenario, run
 
 OFFSET_KINDS = ("none", "body", "thrust-point", "couple")
 SPACECRAFT_FIELDS = ("m_s", "m_n", "I_s1", "I_s2", "I_n1", "I_n2", "z_s", "z_n", "x_s", "y_s", "F_T")

@@ -6,7 +6,7 @@ Python, fmpy and a C compiler (gcc, or ``$CC``); no pythonfmu, no cmake. fmpy's 
 (:func:`fmpy.build.build_platform_binary`) is available as ``method="cmake"`` where cmake is
 installed. See docs/fmus/vendor_motor_c.md.
 
-Usage: ``python -m cosim.vendor_build OUT_DIR`` or :func:`build_vendor_motor`.
+Usage: ``python -m cosim.tools.vendor_build OUT_DIR`` or :func:`build_vendor_motor`.
 """
 
 from __future__ import annotations
@@ -170,7 +170,7 @@ def _cmake_binary(stage: Path, build_dir: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m cosim.vendor_build OUT_DIR [--cmake]``."""
+    """Command line: ``python -m cosim.tools.vendor_build OUT_DIR [--cmake]``."""
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
