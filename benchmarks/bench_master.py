@@ -6,7 +6,7 @@ Prints measured wall times and ratios (not a test; run ``python benchmarks/bench
    (``numWorkerThreads="0"``: serial), and the monolithic reference;
 2. the master's overhead per macro step on a trivial two-FMU loop, against libcosim.
 
-libcosim runs in a fresh interpreter (cosim.tools.fmu_build.run_isolated), our master in this process.
+libcosim runs in a fresh interpreter (cosim.tools.isolated.run_isolated), our master in this process.
 Targets (issue 4): master <= 1.2x libcosim on the paper system and <= 2x on the trivial loop;
 the 50 s burn at 1 ms in under 5 s.
 """
@@ -21,11 +21,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cosim.tools.fmu_build import DEFAULT_SCRIPTS, build_fmus, run_isolated  # noqa: E402
+from cosim.catalog.scenarios import paper_scenario  # noqa: E402
 from cosim.master import read_system, simulate, write_ssd  # noqa: E402
 from cosim.master.system import Component, Connection, Connector, System  # noqa: E402
 from cosim.reference.monolithic import simulate_reference  # noqa: E402
-from cosim.catalog.scenarios import paper_scenario  # noqa: E402
+from cosim.tools.fmu_build import build_fmus  # noqa: E402
+from cosim.tools.isolated import run_isolated  # noqa: E402
+from cosim.tools.sources import FMU_SCRIPTS, Sources  # noqa: E402
 from cosim.tools.systems import write_paper_ssp  # noqa: E402
 
 LIBCOSIM = """
@@ -64,7 +66,7 @@ def trivial_loop(fmu: Path, folder: Path) -> System:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        build_fmus(out, {**{n: ROOT / s for n, s in DEFAULT_SCRIPTS.items()},
+        build_fmus(out, {**{name: Sources().script(name) for name in FMU_SCRIPTS},
                          "faulty": ROOT / "tests" / "master" / "faulty" / "faulty_fmu.py"})
         paper = read_system(write_paper_ssp(out), extract_dir=out / "ssp")
         loop = trivial_loop(out / "faulty.fmu", out)

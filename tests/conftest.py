@@ -11,14 +11,28 @@ TESTS = Path(__file__).resolve().parent
 def paper_build(tmp_path_factory):
     """Folder with spacecraft.fmu, gimbal_motor.fmu, controller.fmu, faulty.fmu, vendor_motor.fmu
     and tvc_paper.ssp."""
-    from cosim.tools.fmu_build import DEFAULT_SCRIPTS, ROOT, build_fmus
+    from cosim.tools.fmu_build import build_fmus
+    from cosim.tools.sources import FMU_SCRIPTS, Sources
     from cosim.tools.systems import write_paper_ssp
     from cosim.tools.vendor_build import build_vendor_motor
 
     out = tmp_path_factory.mktemp("paper_build")
-    scripts = {**{name: ROOT / script for name, script in DEFAULT_SCRIPTS.items()},
+    scripts = {**{name: Sources().script(name) for name in FMU_SCRIPTS},
                "faulty": TESTS / "master" / "faulty" / "faulty_fmu.py"}
     build_fmus(out, scripts)
     build_vendor_motor(out)
     write_paper_ssp(out)
     return out
+
+
+#: Fixtures that build or run FMUs, start a Dask cluster or simulate a full burn: a test using any
+#: of them belongs to the slow tier (``integration``) whether or not it says so itself.
+INTEGRATION_FIXTURES = {"paper_build", "fmus", "model_descriptions", "toy_fmu", "model_description", "fmu_path",
+                        "unzipped", "motor_factory", "full_build", "client", "couple_runs", "report", "reference",
+                        "paper", "libcosim_rows", "systems"}
+
+
+def pytest_collection_modifyitems(items):
+    for item in items:
+        if INTEGRATION_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.integration)

@@ -9,6 +9,7 @@ import math
 import sys
 from pathlib import Path
 
+from cosim.physics.errors import CosimError
 from cosim.physics.params import MotorParams
 
 if sys.version_info >= (3, 11):
@@ -24,7 +25,7 @@ GCM2 = 1e-7   # [kg.m2 per g.cm2]
 MNM = 1e-3    # [N.m per mN.m]
 
 
-class CatalogError(ValueError):
+class CatalogError(CosimError, ValueError):
     """A catalog entry is missing, misnamed or out of range; lists every problem found."""
 
 

@@ -1,11 +1,12 @@
-"""The paper's Section 4 scenario and its readings (how the 12.64 N.m disturbance is applied)."""
+"""The paper's Section 4 scenario (data) and its readings: how the 12.64 N.m disturbance is applied."""
 
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
-from cosim.catalog.load import PAPER_MOTOR, load_motor
-from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, ControllerParams, Scenario, SpacecraftParams
+from cosim.catalog.load import CATALOG_PATH, PAPER_MOTOR, load_motor
+from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, Scenario, SpacecraftParams
 from cosim.physics.spacecraft import offset_disturbance
 
 MISALIGNMENT = 0.04          # [m]
@@ -35,20 +36,21 @@ def disturbance_geometry(reading: str, sc: SpacecraftParams) -> SpacecraftParams
     return replace(sc, **variants[reading])
 
 
-def paper_scenario(reading: str = "couple-x", rw_disturbance: str = "known") -> Scenario:
-    """Section 4: T_b = 50 s, spin 6 rad/s, N_g = 10, FAULHABER 3890 CR, tau_Rm = 0.2 N.m, the paper's K.
+def paper_scenario(reading: str = "couple-x", rw_disturbance: str = "known",
+                   catalog: str | Path = CATALOG_PATH) -> Scenario:
+    """Section 4 with the paper's disturbance applied as ``reading``.
 
-    The thrust is F_T = (m_s + m_n) dv_d / T_b = 316 N. Eq 12 uses the true disturbance
-    (couple + Eq 9 + thrust-point offset) when ``rw_disturbance`` is "known", else an observer.
+    The defaults of ``Scenario`` and its parts are the paper's values (T_b = 50 s, spin 6 rad/s,
+    N_g = 10, tau_Rm = 0.2 N.m, the paper's K, V limit 18 V); this adds the motor (the FAULHABER
+    3890 CR of ``catalog``), the thrust F_T = (m_s + m_n) dv_d / T_b = 316 N and the disturbance.
+    Eq 12 uses the true disturbance (couple + Eq 9 + thrust-point offset) when ``rw_disturbance``
+    is "known", else an observer.
     """
-    base = SpacecraftParams()
-    T_b, delta_v_d = 50.0, 100.0
-    sc = disturbance_geometry(reading, replace(base, F_T=base.m_total * delta_v_d / T_b))
-    spin = 6.0
-    ctrl = ControllerParams(spin=spin, tau_d=offset_disturbance(sc), V_max=18.0,
-                            disturbance=rw_disturbance)
-    return Scenario(spacecraft=sc, motor=load_motor(PAPER_MOTOR), N_g=10.0, controller=ctrl,
-                    T_b=T_b, delta_v_d=delta_v_d)
+    base = Scenario()
+    sc = base.spacecraft
+    sc = disturbance_geometry(reading, replace(sc, F_T=sc.m_total * base.delta_v_d / base.T_b))
+    ctrl = replace(base.controller, tau_d=offset_disturbance(sc), disturbance=rw_disturbance)
+    return replace(base, spacecraft=sc, motor=load_motor(PAPER_MOTOR, catalog), controller=ctrl)
 
 
 def reading_description(scenario: Scenario, reading: str) -> dict:
@@ -63,7 +65,8 @@ def reading_description(scenario: Scenario, reading: str) -> dict:
         "nozzle_mass_kg": sc.m_n, "body_mass_kg": sc.m_s,
         "body_inertia_kgm2": [sc.I_s2, sc.I_s2, sc.I_s1], "nozzle_inertia_kgm2": [sc.I_n2, sc.I_n2, sc.I_n1],
         "z_s_m": sc.z_s, "z_n_m": sc.z_n, "thrust_N": sc.F_T, "burn_time_s": scenario.T_b,
-        "initial_state": "phi = theta = psi = 0, omega = [0, 0, 6] rad/s, beta = beta_dot = 0, h = 0",
+        "initial_state": {f: getattr(scenario.initial, f) for f in ("phi", "theta", "psi", "omega_BN_B",
+                                                                      "beta", "beta_dot", "h_rw")},
         "motor": motor.name, "gear_ratio": scenario.N_g,
         "c_f_Nms_per_rad": motor.c_f, "rotor_inertia_kgm2": motor.J_rotor,
         "K": list(ctrl.K), "gamma": ctrl.gamma, "tau_Rm_Nm": ctrl.tau_Rm, "V_limit_V": ctrl.V_max,

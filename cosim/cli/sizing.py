@@ -3,50 +3,37 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 
-
-def _json_safe(value):
-    """NaN and infinity as null, numpy scalars as floats, recursively."""
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, float) or hasattr(value, "item"):
-        value = float(value)
-        return value if math.isfinite(value) else None
-    return value
+from cosim.catalog.load import CATALOG_PATH, load_catalog
+from cosim.catalog.scenarios import READINGS
+from cosim.cli.common import UsageError, json_safe
+from cosim.sizing.design import METHODS
+from cosim.sizing.engines import ENGINES
 
 
 def _gears(text: str) -> list[float]:
     try:
         gears = [float(g) for g in text.split(",") if g.strip()]
     except ValueError:
-        raise SystemExit(f"--gear expects comma-separated numbers, e.g. 5,10,20; got {text!r}") from None
+        raise UsageError(f"--gear expects comma-separated numbers, e.g. 5,10,20; got {text!r}") from None
     if not gears or any(not g > 0 for g in gears):
-        raise SystemExit(f"--gear: every gear ratio must be > 0; got {text!r}")
+        raise UsageError(f"--gear: every gear ratio must be > 0; got {text!r}")
     return gears
 
 
 def cmd_size(args) -> int:
-    from cosim.catalog.load import CATALOG_PATH, CatalogError, load_catalog
-    from cosim.sizing.cases import size, table, write_report
+    from cosim.sizing.cases import paper_burn, size
+    from cosim.sizing.report import table, write_report
 
-    try:
-        catalog = load_catalog(args.catalog or CATALOG_PATH)
-    except CatalogError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    catalog = load_catalog(args.catalog or CATALOG_PATH)
     names = list(catalog) if args.motors == ["all"] else args.motors
     unknown = [n for n in names if n not in catalog]
     if unknown:
-        print(f"error: --motors: no motor {', '.join(map(repr, unknown))} in {args.catalog or CATALOG_PATH}; "
-              f"known: {', '.join(catalog)}", file=sys.stderr)
-        return 2
+        raise UsageError(f"--motors: no motor {', '.join(map(repr, unknown))} in {args.catalog or CATALOG_PATH}; "
+                         f"known: {', '.join(catalog)}")
     if args.burn_time is not None and not args.burn_time > 0:
-        print(f"error: --burn-time {args.burn_time} s must be > 0", file=sys.stderr)
-        return 2
+        raise UsageError(f"--burn-time {args.burn_time} s must be > 0")
     gears = _gears(args.gear)
 
     def progress(run):
@@ -57,11 +44,11 @@ def cmd_size(args) -> int:
 
     runs = size([catalog[n] for n in names], gears, args.engine, args.disturbance, args.burn_time,
                 args.design, progress)
-    results = [_json_safe(r.result) for r in runs]
+    results = [json_safe(r.result) for r in runs]
     written = []
     if args.report:
         settings = {"engine": args.engine, "disturbance": args.disturbance, "method": args.design,
-                    "burn_time": args.burn_time or runs[0].result.get("burn_time_s", 50.0)}
+                    "burn_time": paper_burn(args.disturbance, args.burn_time).T_b}
         written = write_report(runs, args.report, catalog, settings)
     if args.json:
         print(json.dumps(results, indent=2))
@@ -73,16 +60,15 @@ def cmd_size(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from cosim.sizing.sweep import SweepError, load_study, plot_sweep, run_sweep
+    from cosim.sizing.study import load_study
+    from cosim.sizing.sweep import plot_sweep, run_sweep
 
-    try:
-        study = load_study(args.config)
-        summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
-                            engine=args.engine, retry_failed=args.retry_failed, max_runs=args.max_runs,
-                            progress=not args.no_progress)
-    except SweepError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    if args.scheduler is None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: a local cluster needs at least 1 worker")
+    study = load_study(args.config)
+    summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
+                        engine=args.engine, retry_failed=args.retry_failed, max_runs=args.max_runs,
+                        progress=not args.no_progress)
     print(f"{summary.path}: {summary.total} runs in the study, {summary.resumed} already done, "
           f"{summary.computed} computed now ({summary.errors} errors), {summary.remaining} left")
     if args.plots:
@@ -92,10 +78,7 @@ def cmd_sweep(args) -> int:
 
 
 def register(subparsers) -> None:
-    """Add the sizing and sweep subcommands to the CLI."""
-    from cosim.sizing.design import METHODS
-    from cosim.catalog.scenarios import READINGS
-    from cosim.sizing.cases import ENGINES
+    """Add ``size`` and ``sweep``."""
 
     size = subparsers.add_parser("size", help="size each catalog motor and gear ratio against its datasheet")
     size.add_argument("--motors", nargs="+", default=["all"], metavar="NAME",
@@ -115,7 +98,8 @@ def register(subparsers) -> None:
 
     sweep = subparsers.add_parser("sweep", help="run a grid / Monte Carlo study (TOML) on dask.distributed")
     sweep.add_argument("config", help="study TOML file (see docs/sizing.md)")
-    sweep.add_argument("--scheduler", metavar="ADDRESS", help="connect to this dask scheduler instead of a local cluster")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="connect to this dask scheduler instead of a local cluster")
     sweep.add_argument("--workers", type=int, default=2, help="local worker processes (default: 2)")
     sweep.add_argument("--out", metavar="CSV", help="results file, appended row by row (default: <study name>.csv)")
     sweep.add_argument("--engine", choices=ENGINES, help="override the study's engine")

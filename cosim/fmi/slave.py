@@ -9,6 +9,7 @@ consistent with state and inputs at every read. Shipped inside every FMU.
 from __future__ import annotations
 
 import copy
+import json
 import math
 import pickle
 from abc import abstractmethod
@@ -23,9 +24,11 @@ from pythonfmu.variables import ScalarVariable
 
 from cosim.fmi.units import UnitReal, si_exponents
 
-#: Name of the stamp file written by ``cosim.tools.fmu_build`` into the staged ``cosim/`` package.
-STAMP_FILE = "PHYSICS_HASH"
-#: ``physics_hash`` value of a slave that does not run from a built FMU.
+#: The stamp file ``cosim.tools.fmu_build`` writes into the staged ``cosim/`` package: JSON with
+#: ``package_hash`` (sha256 of the shipped packages) and ``build_hashes`` (FMU script module ->
+#: sha256 of the shipped packages and that script, everything that defines the FMU).
+STAMP_FILE = "BUILD_STAMP.json"
+#: Hash of a slave (or package) that does not run from a built FMU.
 UNSTAMPED = "unstamped"
 
 # Instance attributes that belong to pythonfmu/TvcSlave plumbing, not to the model state.
@@ -33,20 +36,21 @@ UNSTAMPED = "unstamped"
 _NOT_STATE = frozenset({
     "vars", "log_queue", "instance_name", "resources", "visible", "guid", "author",
     "license", "version", "copyright", "modelName", "description", "default_experiment",
-    "physics_hash", "_depends_on", "_initial_depends_on",
+    "build_hash", "_package_hash", "_depends_on", "_initial_depends_on",
 })
 
 
-def _read_stamp(directory: Path) -> str:
-    """Return the stamp stored in ``directory/PHYSICS_HASH``, or :data:`UNSTAMPED`."""
+def read_stamp(package: Path) -> dict[str, Any]:
+    """The build stamp of the staged ``cosim`` folder ``package``; empty if it has none."""
     try:
-        return (directory / STAMP_FILE).read_text(encoding="utf-8").strip()
-    except OSError:
-        return UNSTAMPED
+        return json.loads((package / STAMP_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
 
 
-#: Stamp of the ``cosim`` package this module was imported from (the code that actually runs).
-CODE_STAMP = _read_stamp(Path(__file__).resolve().parent)
+def running_package_hash() -> str:
+    """``package_hash`` of the ``cosim`` this module was imported from (the code that runs)."""
+    return read_stamp(Path(__file__).resolve().parents[1]).get("package_hash", UNSTAMPED)
 
 
 class TvcSlave(Fmi2Slave):
@@ -70,12 +74,14 @@ class TvcSlave(Fmi2Slave):
         self._initial_depends_on: dict[str, tuple[str, ...]] = {}
         self._initialized = False
         self._outputs_stale = True
-        own = UNSTAMPED if self.resources is None else _read_stamp(Path(self.resources) / "cosim")
-        self.physics_hash = own
+        stamp = {} if self.resources is None else read_stamp(Path(self.resources) / "cosim")
+        self._package_hash = stamp.get("package_hash", UNSTAMPED)
+        self.build_hash = stamp.get("build_hashes", {}).get(type(self).__module__, UNSTAMPED)
         self.register_variable(String(
-            "physics_hash", causality=Fmi2Causality.local, variability=Fmi2Variability.constant,
+            "build_hash", causality=Fmi2Causality.local, variability=Fmi2Variability.constant,
             initial=Fmi2Initial.exact,
-            description="sha256 of the shipped cosim sources this FMU was built from"))
+            description="sha256 of everything this FMU was built from: the shipped cosim packages "
+                        "and its wrapper script"))
 
     # ------------------------------------------------------------------ variables
     def register_variable(self, var: ScalarVariable, nested: bool = True, *,
@@ -267,11 +273,11 @@ class TvcSlave(Fmi2Slave):
             for problem in problems:
                 self.log(problem, Fmi2Status.error)
             raise ValueError("; ".join(problems))
-        if CODE_STAMP != self.physics_hash:
-            self.log(f"built with physics_hash {self.physics_hash}, but the "
-                     f"cosim package running is {Path(__file__).resolve().parent} with stamp "
-                     f"{CODE_STAMP}: the process imported another 'cosim' before this FMU",
-                     Fmi2Status.warning)
+        running = running_package_hash()
+        if running != self._package_hash:
+            self.log(f"built with the cosim packages of hash {self._package_hash}, but the cosim "
+                     f"running is {Path(__file__).resolve().parents[1]} with hash {running}: the "
+                     f"process imported another 'cosim' before this FMU", Fmi2Status.warning)
         self.initialize_state()
         self._initialized = True
         self._outputs_stale = True

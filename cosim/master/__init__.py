@@ -6,12 +6,27 @@ Python API::
     system = read_system("tvc_paper.ssp")
     result = simulate(system, algorithm="gauss-seidel", stop_time=50.0, step_size=1e-3)
     result.t, result["spacecraft.delta_FT"]      # numpy arrays [s], [rad]
+
+Your own slaves (anything with the methods of ``Slave``) run through the same loop::
+
+    from cosim.master import Connection, Coupling, run
+    coupling = Coupling({"a": a, "b": b}, [Connection("a", "y", "b", "u")], order=["a", "b"])
+    result = run(coupling, "jacobi", start_time=0.0, stop_time=1.0, step_size=0.01)
+
+Modules: ``system`` (data model), ``ssp`` (SSP files), ``checks`` (system against FMUs), ``graph``
+(execution order), ``slave`` (the Slave protocol), ``fmu_slave`` (FMUs through fmpy), ``coupling``
+(slaves joined by connections), ``algorithms`` (the step functions), ``execution`` (the time loop
+and ``simulate``), ``result``, ``errors``.
 """
 
-from cosim.master.errors import AlgebraicLoopError, SimulationError, SystemValidationError
-from cosim.master.simulate import ALGORITHMS, Result, simulate
-from cosim.master.slave import FmuCallError
-from cosim.master.system import read_system, write_ssd, write_ssp
+from cosim.master.algorithms import ALGORITHMS
+from cosim.master.coupling import Coupling
+from cosim.master.errors import AlgebraicLoopError, FmuCallError, SimulationError, SystemValidationError
+from cosim.master.execution import run, simulate
+from cosim.master.result import Result
+from cosim.master.slave import Slave
+from cosim.master.ssp import read_system, write_ssd, write_ssp
+from cosim.master.system import Connection
 
-__all__ = ["ALGORITHMS", "AlgebraicLoopError", "FmuCallError", "Result", "SimulationError",
-           "SystemValidationError", "read_system", "simulate", "write_ssd", "write_ssp"]
+__all__ = ["ALGORITHMS", "AlgebraicLoopError", "Connection", "Coupling", "FmuCallError", "Result", "SimulationError",
+           "Slave", "SystemValidationError", "read_system", "run", "simulate", "write_ssd", "write_ssp"]

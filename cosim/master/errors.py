@@ -1,9 +1,13 @@
-"""Domain exceptions of the co-simulation master."""
+"""Errors of the co-simulation master. Each is a ``CosimError`` and the built-in it refines."""
 
 from __future__ import annotations
 
+from cosim.physics.errors import CosimError
 
-class SystemValidationError(ValueError):
+FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")   # fmi2Status names, by value
+
+
+class SystemValidationError(CosimError, ValueError):
     """The system description is inconsistent; ``problems`` lists every problem found."""
 
     def __init__(self, problems: list[str], source: str = ""):
@@ -16,9 +20,10 @@ class AlgebraicLoopError(SystemValidationError):
     """Direct feed-through forms a cycle; the message names the variables on it."""
 
 
-class SimulationError(RuntimeError):
-    """A run stopped early. ``component``, ``variable`` and ``time`` say where; ``result`` holds
-    everything recorded up to that point (a ``cosim.master.simulate.Result``)."""
+class SimulationError(CosimError, RuntimeError):
+    """A run stopped early. ``component``, ``variable`` and ``time`` [s] say where; ``result`` holds
+    everything recorded up to that point (a ``cosim.master.result.Result``; None if the failure
+    came before t0 was recorded)."""
 
     def __init__(self, message: str, component: str | None, variable: str | None, time: float,
                  result=None, fmu_log: list[str] | None = None):
@@ -30,3 +35,13 @@ class SimulationError(RuntimeError):
                                             f"t = {time:.6g} s") if part)
         log = ("\n  FMU log:\n    " + "\n    ".join(self.fmu_log[-10:])) if self.fmu_log else ""
         super().__init__(f"{message} ({where}){log}")
+
+
+class FmuCallError(CosimError, RuntimeError):
+    """A slave call failed (an FMI call returned error, discard or fatal): names the function,
+    status (an fmi2Status value) and instance; ``log`` holds the instance's messages."""
+
+    def __init__(self, function: str, status: int, instance: str, log: list[str]):
+        self.function, self.status, self.instance, self.log = function, status, instance, log
+        label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
+        super().__init__(f"{function} returned {label} in {instance!r}")

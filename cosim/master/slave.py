@@ -1,171 +1,63 @@
-"""One FMU instance driven through fmpy's ``FMU2Slave``, with its log captured.
-
-Lifecycle, always in this order: ``instantiate`` -> ``set_start_values`` ->
-``enter_initialization`` -> (parameter values from other FMUs) -> ``exit_initialization`` ->
-``do_step``/``get``/``set`` ... -> ``close``. ``close`` is safe to call on every exit path; after an
-fmi2Fatal the instance is not called again (FMI 2.0, section 2.1.3).
-"""
+"""What the master uses of a slave (one simulator instance): ``FmuSlave`` for an FMU, or your own."""
 
 from __future__ import annotations
 
-import ctypes
-import shutil
-import tempfile
-from pathlib import Path
-
-from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
-
-WARNING, FATAL = 1, 4
-_STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Protocol, runtime_checkable
 
 
-class FmuCallError(RuntimeError):
-    """An FMI call returned error, discard or fatal: names the function, status and instance."""
+@runtime_checkable
+class Slave(Protocol):
+    """One simulator instance, driven by ``cosim.master.coupling.Coupling``.
 
-    def __init__(self, function: str, status: int, instance: str, log: list[str]):
-        self.function, self.status, self.instance, self.log = function, status, instance, log
-        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-        super().__init__(f"{function} returned {label} in {instance!r}")
+    Lifecycle, always in this order (cf. libcosim's ``cosim::slave``):
 
+    1. ``instantiate(t0, t_stop)``, ``set_start_values(parameters)``, ``enter_initialization()``;
+    2. a source of parameter links: ``exit_initialization()``, then ``get_real`` of its (calculated)
+       parameters; a target: ``set_start_values`` of the linked parameters, then
+       ``exit_initialization()``;
+    3. ``make_reader(outputs)``, ``make_writer(connected inputs)``, ``make_stepper()``, once each;
+    4. the run: the writer sets inputs, the stepper steps from t over h [s] (t = t0 + k h), the
+       reader returns the outputs; the iterative algorithm also takes a ``get_state()`` before each
+       step, ``set_state`` before every iteration but the first, ``free_state`` after;
+    5. ``close()``, on every exit path, even if ``instantiate`` was never called or failed.
 
-class FmuSlave:
-    """An FMU instance; variables are addressed by name, values are floats (Real only)."""
+    A failed call raises ``cosim.master.errors.FmuCallError``. Values are Real (float) except the
+    start values, which may be Integer, Boolean or String.
+    """
 
-    def __init__(self, name: str, fmu_path: str | Path, model_description=None):
-        self.name = name
-        self.path = Path(fmu_path)
-        self.md = model_description or read_model_description(str(self.path))
-        self.variables = {v.name: v for v in self.md.modelVariables}
-        self.log: list[str] = []
-        self._unzipped = Path(tempfile.mkdtemp(prefix=f"tvc_{name}_"))
-        extract(str(self.path), str(self._unzipped))
-        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self._unzipped),
-                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        self._instantiated = False
-        self._pydll = None
-        self._fatal = False
-        self._initialized = False
-        self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
+    outputs: Sequence[str]          # the Real outputs, read and recorded in this order
+    units: Mapping[str, str]        # unit of each output ("" for none)
+    can_get_set_state: bool         # get_state/set_state/free_state work (the iterative algorithm needs them)
 
-    # -- logging -------------------------------------------------------------------------
-    def _logger(self, env, instance, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
-        self.log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {text}")
-
-    def _call(self, function: str, *args):
-        try:
-            return getattr(self._fmu, function)(*args)
-        except FMICallException as err:
-            self._fatal = self._fatal or err.status >= FATAL
-            raise FmuCallError(err.function, err.status, self.name, self.log) from None
-
-    # -- lifecycle -----------------------------------------------------------------------
     def instantiate(self, start_time: float, stop_time: float | None) -> None:
-        """fmi2Instantiate (logging on, messages captured in ``log``) and fmi2SetupExperiment."""
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
-        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-        self._instantiated = True
-        self._call("setupExperiment", None, start_time, stop_time)
+        """Create the instance for a run from ``start_time`` to ``stop_time`` [s]."""
 
-    def set_start_values(self, values: dict) -> None:
-        """Set parameters and start values by name (Real, Integer, Boolean, String)."""
-        for name, value in values.items():
-            v = self.variables[name]
-            setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean",
-                      "String": "setString", "Enumeration": "setInteger"}[v.type]
-            self._call(setter, [v.valueReference], [value])
+    def set_start_values(self, values: Mapping[str, float | int | bool | str]) -> None:
+        """Set parameters and start values by name."""
 
-    def enter_initialization(self) -> None:
-        self._call("enterInitializationMode")
+    def enter_initialization(self) -> None: ...
 
-    def exit_initialization(self) -> None:
-        self._call("exitInitializationMode")
-        self._initialized = True
+    def exit_initialization(self) -> None: ...
+
+    def get_real(self, names: Sequence[str]) -> list[float]:
+        """The values of ``names`` (used for the sources of parameter links)."""
+
+    def make_reader(self, names: Sequence[str]) -> Callable[[], list[float]]:
+        """A function returning the current values of ``names``."""
+
+    def make_writer(self, names: Sequence[str]) -> Callable[[Sequence[float]], None]:
+        """A function setting ``names`` to a sequence of values."""
+
+    def make_stepper(self) -> Callable[[float, float], None]:
+        """A function stepping from t over h [s]."""
+
+    def get_state(self) -> Any:
+        """A snapshot of the instance, for ``set_state`` and ``free_state``."""
+
+    def set_state(self, state: Any) -> None: ...
+
+    def free_state(self, state: Any) -> None: ...
 
     def close(self) -> None:
-        """fmi2Terminate and fmi2FreeInstance unless the instance is dead; remove the extraction."""
-        try:
-            if self._instantiated and not self._fatal:
-                try:
-                    if self._initialized:
-                        self._fmu.terminate()
-                except FMICallException:
-                    pass
-                self._fmu.freeInstance()
-        finally:
-            self._instantiated = False
-            shutil.rmtree(self._unzipped, ignore_errors=True)
-
-    # -- values --------------------------------------------------------------------------
-    def references(self, names) -> list[int]:
-        return [self.variables[n].valueReference for n in names]
-
-    def _raw(self, function: str):
-        """The FMU's C function itself, for hot loops: no fmpy wrapper (its status is checked by
-        ``_check``), no per-call argument conversion (callers pass ctypes objects), and loaded
-        through ``ctypes.PyDLL`` so that it keeps the GIL a Python FMU would take back."""
-        if self._pydll is None:
-            self._pydll = ctypes.PyDLL(self._fmu.dll._name)
-        raw = getattr(self._pydll, function)
-        raw.restype = ctypes.c_int
-        return raw
-
-    def _check(self, function: str, status: int) -> None:
-        self._fatal = self._fatal or status >= FATAL
-        raise FmuCallError(function, status, self.name, self.log)
-
-    def _vectors(self, names):
-        n = len(names)
-        return ctypes.c_size_t(n), (ctypes.c_uint * n)(*self.references(names)), (ctypes.c_double * n)()
-
-    def make_reader(self, names):
-        """A function returning the Real values of ``names`` as a list (preallocated call)."""
-        n, vr, values = self._vectors(names)
-        get, component, fail = self._raw("fmi2GetReal"), ctypes.c_void_p(self._fmu.component), self._check
-
-        def read() -> list[float]:
-            status = get(component, vr, n, values)
-            if status > WARNING:
-                fail("fmi2GetReal", status)
-            return values[:]
-        return read
-
-    def make_writer(self, names):
-        """A function setting the Real values of ``names`` from a sequence."""
-        n, vr, values = self._vectors(names)
-        set_, component, fail = self._raw("fmi2SetReal"), ctypes.c_void_p(self._fmu.component), self._check
-
-        def write(data) -> None:
-            values[:] = data
-            status = set_(component, vr, n, values)
-            if status > WARNING:
-                fail("fmi2SetReal", status)
-        return write
-
-    def make_stepper(self):
-        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false)."""
-        step, component, fail = self._raw("fmi2DoStep"), ctypes.c_void_p(self._fmu.component), self._check
-        double, false = ctypes.c_double, ctypes.c_int(0)
-
-        def do_step(t: float, h: float) -> None:
-            status = step(component, double(t), double(h), false)
-            if status > WARNING:
-                fail("fmi2DoStep", status)
-        return do_step
-
-    def get_real(self, names) -> list[float]:
-        return self._call("getReal", self.references(names))
-
-    def get_state(self):
-        return self._call("getFMUstate")
-
-    def set_state(self, state) -> None:
-        self._call("setFMUstate", state)
-
-    def free_state(self, state) -> None:
-        self._call("freeFMUstate", state)
+        """Release the instance; safe on every exit path."""

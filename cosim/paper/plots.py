@@ -69,7 +69,8 @@ def paper_figures(tr: Trajectory, out_dir: str | Path, label: str = "") -> list[
     ax[1].plot(t, tr["beta_dot"], label=r"gimbal $\dot\beta$")
     ax[1].plot(t, tr["omega_em"], label=r"motor $\omega_{em}$")
     ax[1].set_ylabel("speed [rad/s]")
-    written.append(_save(plt, fig, ax, out / "fig8_torque_speed.png", "Fig 8: gimbal and motor torque and speed" + suffix))
+    written.append(_save(plt, fig, ax, out / "fig8_torque_speed.png",
+                         "Fig 8: gimbal and motor torque and speed" + suffix))
 
     plt, fig, ax = _figure(2)
     ax[0].plot(t, tr["V"], label=r"$V_{em}$")

@@ -8,17 +8,17 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.master import read_system, simulate
-from cosim.reference.monolithic import simulate_reference
 from cosim.catalog.scenarios import paper_scenario
-from cosim.tools.systems import trajectory
+from cosim.master import read_system, simulate
+from cosim.paper.cosimulation import trajectory
+from cosim.reference.monolithic import simulate_reference
 
 COMPARED = {"phi": "deg", "theta": "deg", "beta": "deg", "delta_FT": "deg", "V": "V"}
 DEFAULT_STEPS = (10e-3, 5e-3, 2e-3, 1e-3, 0.5e-3)
 
 
 def _grid(T: float, h: float) -> np.ndarray:
-    return np.arange(int(round(T / h)) + 1) * h
+    return np.arange(round(T / h) + 1) * h
 
 
 def convergence(system_path: str | Path, steps=DEFAULT_STEPS, algorithm: str = "gauss-seidel",

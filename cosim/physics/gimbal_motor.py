@@ -33,12 +33,24 @@ def applied_voltage(V_command: float, V_max: float) -> float:
     return min(V_max, max(-V_max, V_command))
 
 
+def electromagnetic_torque(V: float, omega_em: float, motor: MotorParams) -> float:
+    """Eq 3-4 without friction and inertia: k2 (V - k1 omega_em) [N.m] at V [V], omega_em [rad/s]."""
+    return motor.k2 * (V - motor.k1 * omega_em)
+
+
+def motor_torque(V: float, omega_em: float, motor: MotorParams) -> float:
+    """Steady-state motor torque into the gearbox [N.m] (Eq 3 less the J_em term, Fig 4's line):
+    k2 (V - k1 omega_em) - c_f omega_em at terminal voltage V [V] (not limited here) and motor
+    speed omega_em [rad/s]."""
+    return electromagnetic_torque(V, omega_em, motor) - (motor.c_f or 0.0) * omega_em
+
+
 def drive(V_command: float, beta_dot: float, motor: MotorParams, N_g: float) -> DriveOutputs:
     """Motor and gearbox response to a voltage command [V] at gimbal rate beta_dot [rad/s]."""
     V = applied_voltage(V_command, motor.V_max)
     omega_em = N_g * beta_dot
-    tau_m = motor.k2 * (V - motor.k1 * omega_em)
-    tau_em = tau_m - (motor.c_f or 0.0) * omega_em
+    tau_m = electromagnetic_torque(V, omega_em, motor)
+    tau_em = motor_torque(V, omega_em, motor)
     current = tau_m / motor.k_t if motor.k_t else float("nan")
     return DriveOutputs(V, omega_em, tau_m, tau_em, current, N_g * tau_em)
 
@@ -48,6 +60,12 @@ def reflected_inertia(motor: MotorParams, N_g: float) -> float:
     return (motor.J_rotor or 0.0) * N_g ** 2
 
 
-def torque_speed_line(V: float, omega_em: float, motor: MotorParams) -> float:
-    """Steady-state motor torque [N.m] at voltage V [V] and speed omega_em [rad/s] (Fig 4)."""
-    return motor.k2 * (V - motor.k1 * omega_em) - (motor.c_f or 0.0) * omega_em
+def armature_resistance(motor: MotorParams) -> float | None:
+    """Terminal resistance V_max / I_stall [Ohm] (stall: no back EMF), None without a stall current."""
+    return None if motor.I_stall is None else motor.V_max / motor.I_stall
+
+
+def copper_loss(current, motor: MotorParams):
+    """Armature copper loss R I^2 [W] at current [A] (float or array), None without a stall current."""
+    resistance = armature_resistance(motor)
+    return None if resistance is None else resistance * current ** 2

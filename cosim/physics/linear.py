@@ -3,7 +3,7 @@
 X = [phi, theta, omega_x, omega_y, beta, beta_dot], u = V [V]:  X_dot = A X + B u + D.
 The equilibrium is phi = theta = 0, omega = [0, 0, spin], beta = beta_dot = 0, h = 0, with the
 thrust on and no C.M. offset. The numerical linearization differentiates the nonlinear
-``spacecraft.accelerations`` plus the motor (``gimbal_motor.drive``, without the voltage limit)
+``spacecraft.accelerations`` plus the motor (``gimbal_motor.motor_torque``, without the voltage limit)
 by central differences.
 """
 
@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from cosim.physics.frames import euler321_rates
-from cosim.physics.gimbal_motor import reflected_inertia
+from cosim.physics.gimbal_motor import motor_torque, reflected_inertia
 from cosim.physics.params import MotorParams, SpacecraftParams
 from cosim.physics.spacecraft import accelerations
 
@@ -72,7 +72,7 @@ def nonlinear_rates(X: np.ndarray, V: float, sc: SpacecraftParams, motor: MotorP
     phi, theta, w_x, w_y, beta, beta_dot = X
     omega = np.array([w_x, w_y, spin])
     omega_em = N_g * beta_dot
-    M_ox = N_g * (motor.k2 * (V - motor.k1 * omega_em) - (motor.c_f or 0.0) * omega_em)
+    M_ox = N_g * motor_torque(V, omega_em, motor)
     sc = replace(sc, J_drive=reflected_inertia(motor, N_g))
     omega_dot, beta_ddot = accelerations(omega, beta, beta_dot, np.array([*h_rw, 0.0]),
                                          np.zeros(3), M_ox, sc)

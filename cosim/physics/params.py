@@ -12,15 +12,17 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 
 import numpy as np
 
+from cosim.physics.errors import CosimError
 
 PAPER_DISTURBANCE_TORQUE = 12.64   # [N.m] Section 4: 4 cm thrust misalignment at 316 N
+PAPER_SPIN = 6.0                   # [rad/s] Section 4: initial and nominal spin rate
 
 
-class ParameterError(ValueError):
+class ParameterError(CosimError, ValueError):
     """A physical parameter is out of its valid range; the message names it and its value."""
 
 
@@ -28,24 +30,45 @@ class InertiaTriangleWarning(UserWarning):
     """An inertia tensor breaks the rigid-body triangle inequality (I_zz <= I_xx + I_yy)."""
 
 
+#: ``quantity`` default of a field that has none (it must be given).
+REQUIRED = MISSING
+
+
+def quantity(default, unit, description, fmi=None, absent=None):
+    """A dataclass field that declares its unit and meaning, and its FMU variable name(s).
+
+    For a tuple-valued field, ``fmi`` (and ``unit`` or ``description`` where they differ per
+    element) are tuples, one entry per element. ``absent`` is the value an FMU parameter takes
+    when an optional field is None. ``cosim.fmi.interfaces`` builds the FMUs' parameters from
+    these declarations, so each name, unit and default is written here only.
+    """
+    return field(default=default, metadata={"unit": unit, "description": description, "fmi": fmi,
+                                            "absent": absent})
+
+
 @dataclass(frozen=True)
 class SpacecraftParams:
     """Body, nozzle and thruster (paper Section 4; "m_s = 8 kg" read as the nozzle mass m_n)."""
 
-    m_s: float = 150.0          # [kg] body mass
-    m_n: float = 8.0            # [kg] nozzle mass
-    I_s2: float = 10.0          # [kg.m2] body transverse inertia about its C.M.
-    I_s1: float = 24.0          # [kg.m2] body axial (spin) inertia, 2.4 I_s2
-    I_n2: float = 1.0           # [kg.m2] nozzle transverse inertia about its C.M.
-    I_n1: float = 0.5           # [kg.m2] nozzle axial inertia, 0.5 I_n2
-    z_s: float = 0.75           # [m] pivot o behind the body C.M. along -z_s
-    z_n: float = 0.2            # [m] nozzle C.M. behind the pivot along -z_n
-    x_s: float = 0.0            # [m] x of rho_so (body C.M. offset, Eq 8)
-    y_s: float = 0.0            # [m] y of rho_so (body C.M. offset, Eq 8)
-    F_T: float = 316.0          # [N] constant thrust along nozzle +z
-    rho_nT: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [m] thrust point from nozzle C.M., nozzle frame
-    tau_couple_B: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [N.m] external couple on the body, body frame
-    J_drive: float = 0.0        # [kg.m2] drive inertia reflected to the beta axis, J_em N_g^2
+    m_s: float = quantity(150.0, "kg", "body mass", "m_s")
+    m_n: float = quantity(8.0, "kg", "nozzle mass", "m_n")
+    I_s1: float = quantity(24.0, "kg.m2", "body axial (spin) inertia about its C.M., 2.4 I_s2", "I_s1")
+    I_s2: float = quantity(10.0, "kg.m2", "body transverse inertia about its C.M.", "I_s2")
+    I_n1: float = quantity(0.5, "kg.m2", "nozzle axial inertia about its C.M., 0.5 I_n2", "I_n1")
+    I_n2: float = quantity(1.0, "kg.m2", "nozzle transverse inertia about its C.M.", "I_n2")
+    z_s: float = quantity(0.75, "m", "pivot behind the body C.M. along -z_s (Eq 8)", "z_s")
+    z_n: float = quantity(0.2, "m", "nozzle C.M. behind the pivot along -z_n (Eq 8)", "z_n")
+    x_s: float = quantity(0.0, "m", "x of rho_so, body C.M. offset (Eq 8)", "x_s")
+    y_s: float = quantity(0.0, "m", "y of rho_so, body C.M. offset (Eq 8)", "y_s")
+    F_T: float = quantity(316.0, "N", "thrust along nozzle +z while t < T_b", "F_T")
+    rho_nT: tuple[float, float, float] = quantity(
+        (0.0, 0.0, 0.0), "m", tuple(f"thrust point from the nozzle C.M., nozzle {a}" for a in "xyz"),
+        ("rho_nT_x", "rho_nT_y", "rho_nT_z"))
+    tau_couple_B: tuple[float, float, float] = quantity(
+        (0.0, 0.0, 0.0), "N.m", tuple(f"external couple on the body, body {a}" for a in "xyz"),
+        ("tau_couple_x", "tau_couple_y", "tau_couple_z"))
+    J_drive: float = quantity(0.0, "kg.m2", "drive inertia on the beta axis, J_em N_g^2: bind to the "
+                              "motor's J_reflected", "J_drive")
 
     @property
     def m_total(self) -> float:
@@ -92,13 +115,13 @@ class MotorParams:
     """DC motor datasheet values in SI (Table 1 and Section 4). Optional values may be None."""
 
     name: str
-    V_max: float                 # [V] rated (maximum) terminal voltage
-    tau_stall: float             # [N.m] stall torque at V_max
-    omega_max: float             # [rad/s] no-load speed at V_max
-    mass: float                  # [kg]
-    I_stall: float | None = None  # [A] stall current at V_max
-    J_rotor: float | None = None  # [kg.m2] rotor inertia
-    c_f: float | None = None     # [N.m.s/rad] viscous friction coefficient
+    V_max: float = quantity(REQUIRED, "V", "rated voltage; the applied voltage is limited to +-V_max", "V_max")
+    tau_stall: float = quantity(REQUIRED, "N.m", "stall torque at V_max", "tau_stall")
+    omega_max: float = quantity(REQUIRED, "rad/s", "no-load speed at V_max", "omega_max")
+    mass: float = quantity(REQUIRED, "kg", "motor mass")
+    I_stall: float | None = quantity(None, "A", "stall current at V_max", "I_stall", absent=math.nan)
+    J_rotor: float | None = quantity(None, "kg.m2", "rotor inertia J_em", "J_rotor", absent=0.0)
+    c_f: float | None = quantity(None, "N.m.s/rad", "viscous friction coefficient", "c_f", absent=0.0)
     source: str = ""
     model: str = ""              # manufacturer's designation
     gearmotor: bool = False      # torque and speed are given at the motor's own gearbox output
@@ -136,14 +159,20 @@ class MotorParams:
 class ControllerParams:
     """Voltage state feedback (Eq 11) and reaction-wheel feed-forward (Eq 12)."""
 
-    K: tuple[float, ...] = (31.82, -131.44, -65.24, 18.32, 217.39, -0.37)  # [V/rad, V.s/rad] on X
-    tau_Rm: float = 0.2          # [N.m] reaction-wheel torque limit
-    gamma: float = 10.0          # [1/(N.m.s)] tanh gain of Eq 12 (not given in the paper)
-    spin: float = 6.0            # [rad/s] nominal spin rate omega_bar_s used by Eq 12
-    V_max: float = 18.0          # [V] command limit
-    tau_d: tuple[float, float] = (0.0, 0.0)  # [N.m] known disturbance (tau_dx, tau_dy) for Eq 12
+    K: tuple[float, ...] = quantity(
+        (31.82, -131.44, -65.24, 18.32, 217.39, -0.37),
+        ("V/rad", "V/rad", "V.s/rad", "V.s/rad", "V/rad", "V.s/rad"),
+        tuple(f"Eq 11 gain on {x}" for x in ("phi", "theta", "omega_x", "omega_y", "beta", "beta_dot")),
+        ("K_phi", "K_theta", "K_omega_x", "K_omega_y", "K_beta", "K_beta_dot"))
+    tau_Rm: float = quantity(0.2, "N.m", "reaction-wheel torque limit (Eq 12)", "tau_Rm")
+    gamma: float = quantity(10.0, "1/(N.m.s)", "tanh gain of Eq 12 (not given in the paper)", "gamma")
+    spin: float = quantity(PAPER_SPIN, "rad/s", "nominal spin rate used by Eq 12", "spin")
+    V_max: float = quantity(18.0, "V", "voltage command limit", "V_max")
+    tau_d: tuple[float, float] = quantity(
+        (0.0, 0.0), "N.m", tuple(f"known disturbance about body {a} used by Eq 12" for a in "xy"),
+        ("tau_dx", "tau_dy"))
     disturbance: str = "known"   # "known": Eq 12 uses tau_d; "estimated": a disturbance observer
-    observer_bandwidth: float = 2.0  # [rad/s] convergence rate of the disturbance estimate
+    observer_bandwidth: float = quantity(2.0, "rad/s", "convergence rate of the disturbance estimate")
 
     def validate(self) -> None:
         """Raise ParameterError on a non-finite gain or a non-positive limit."""
@@ -166,13 +195,17 @@ class ControllerParams:
 class InitialState:
     """Initial condition: attitude [rad], body rates [rad/s], gimbal [rad, rad/s], wheels [N.m.s]."""
 
-    phi: float = 0.0
-    theta: float = 0.0
-    psi: float = 0.0
-    omega_BN_B: tuple[float, float, float] = (0.0, 0.0, 6.0)
-    beta: float = 0.0
-    beta_dot: float = 0.0
-    h_rw: tuple[float, float] = (0.0, 0.0)
+    phi: float = quantity(0.0, "rad", "initial 3-2-1 Euler angle phi", "phi0")
+    theta: float = quantity(0.0, "rad", "initial 3-2-1 Euler angle theta", "theta0")
+    psi: float = quantity(0.0, "rad", "initial 3-2-1 Euler angle psi", "psi0")
+    omega_BN_B: tuple[float, float, float] = quantity(
+        (0.0, 0.0, PAPER_SPIN), "rad/s",
+        ("initial body rate about x", "initial body rate about y", "initial spin rate about z"),
+        ("omega_x0", "omega_y0", "omega_z0"))
+    beta: float = quantity(0.0, "rad", "initial gimbal angle", "beta0")
+    beta_dot: float = quantity(0.0, "rad/s", "initial gimbal rate", "beta_dot0")
+    h_rw: tuple[float, float] = quantity(
+        (0.0, 0.0), "N.m.s", tuple(f"initial wheel momentum about body {a}" for a in "xy"), ("h_rx0", "h_ry0"))
 
 
 @dataclass(frozen=True)
@@ -181,8 +214,8 @@ class Scenario:
 
     spacecraft: SpacecraftParams = field(default_factory=SpacecraftParams)
     motor: MotorParams | None = None
-    N_g: float = 10.0            # [-] gear ratio, motor speed / gimbal rate
+    N_g: float = quantity(10.0, "1", "gear ratio, motor speed / gimbal rate", "N_g")
     controller: ControllerParams = field(default_factory=ControllerParams)
     initial: InitialState = field(default_factory=InitialState)
-    T_b: float = 50.0            # [s] burn time (run length)
-    delta_v_d: float = 100.0     # [m/s] desired velocity change
+    T_b: float = quantity(50.0, "s", "burn time: thrust F_T for t < T_b, 0 after", "T_b")
+    delta_v_d: float = quantity(100.0, "m/s", "desired velocity change")

@@ -36,8 +36,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from cosim.physics.frames import (dcm_from_quaternion, euler321_from_dcm, quaternion_from_euler321,
-                                  quaternion_rate, rot_x)
+from cosim.physics.frames import (
+    dcm_from_quaternion,
+    euler321_from_dcm,
+    quaternion_from_euler321,
+    quaternion_rate,
+    rot_x,
+)
 from cosim.physics.params import InitialState, SpacecraftParams
 
 STATE_NAMES = ("q0", "q1", "q2", "q3", "omega_x", "omega_y", "omega_z", "beta", "beta_dot",
@@ -115,8 +120,9 @@ def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, ta
                   M_ox: float, p: SpacecraftParams) -> tuple[Vec, float]:
     """Body angular acceleration [rad/s^2] and gimbal acceleration beta_ddot [rad/s^2].
 
-    Solves the symmetric positive definite 4x4 mass-matrix system of the module docstring. ``h_rw_B`` and ``tau_rw_B`` are
-    3-vectors [N.m.s], [N.m] (z components zero for the paper's two wheels).
+    Solves the symmetric positive definite 4x4 mass-matrix system of the module docstring.
+    ``h_rw_B`` and ``tau_rw_B`` are 3-vectors [N.m.s], [N.m] (z components zero for the paper's
+    two wheels).
     """
     g = geometry(beta, p)
     M, (r, c) = p.M, (g.r, g.c)

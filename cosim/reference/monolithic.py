@@ -14,6 +14,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from cosim.physics import controller, gimbal_motor, spacecraft
+from cosim.physics.errors import CosimError
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import Scenario
 from cosim.reference.trajectory import SIGNALS, Trajectory
@@ -23,7 +24,7 @@ RTOL = 1e-10
 ATOL = 1e-10
 
 
-class ReferenceError(RuntimeError):
+class ReferenceIntegrationError(CosimError, RuntimeError):
     """The reference integration failed; the message carries scipy's."""
 
 
@@ -81,11 +82,11 @@ def simulate_reference(scenario: Scenario, t_eval: np.ndarray | None = None,
     """Run the closed loop from 0 to T_b; sample on ``t_eval`` (default every 5 ms)."""
     loop = _ClosedLoop(scenario)
     if t_eval is None:
-        t_eval = np.linspace(0.0, scenario.T_b, int(round(scenario.T_b / 5e-3)) + 1)
+        t_eval = np.linspace(0.0, scenario.T_b, round(scenario.T_b / 5e-3) + 1)
     sol = solve_ivp(lambda t, x: loop.evaluate(t, x)[0], (0.0, scenario.T_b), loop.initial_state(),
                     method=METHOD, t_eval=t_eval, rtol=rtol, atol=atol)
     if not sol.success:
-        raise ReferenceError(f"reference integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        raise ReferenceIntegrationError(f"reference integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
     rows = []
     for tk, x in zip(sol.t, sol.y.T):
         dx, y, drive, (tau_rx, tau_ry), tau_d = loop.evaluate(tk, x)
@@ -109,7 +110,7 @@ def simulate_linear(scenario: Scenario, t_eval: np.ndarray | None = None) -> Tra
     model = paper_linear_model(sc, scenario.motor, scenario.N_g, spin)
     tau_cx, tau_cy, _ = sc.tau_couple_B
     if t_eval is None:
-        t_eval = np.linspace(0.0, scenario.T_b, int(round(scenario.T_b / 5e-3)) + 1)
+        t_eval = np.linspace(0.0, scenario.T_b, round(scenario.T_b / 5e-3) + 1)
 
     def loop(x):
         X, h_rx, h_ry = x[:6], x[6], x[7]
@@ -127,7 +128,7 @@ def simulate_linear(scenario: Scenario, t_eval: np.ndarray | None = None) -> Tra
     x0 = np.zeros(9)
     sol = solve_ivp(rhs, (0.0, scenario.T_b), x0, method=METHOD, t_eval=t_eval, rtol=RTOL, atol=ATOL)
     if not sol.success:
-        raise ReferenceError(f"linear integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+        raise ReferenceIntegrationError(f"linear integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
     rows = []
     for x in sol.y.T:
         X_dot, V, tau_rx, tau_ry = loop(x)

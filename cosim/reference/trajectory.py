@@ -58,10 +58,3 @@ class Trajectory:
         header = ",".join(["t [s]"] + [f"{n} [{SIGNALS.get(n, '')}]" for n in names])
         np.savetxt(path, np.column_stack([self.t] + [self.signals[n] for n in names]),
                    delimiter=",", header=header, comments="")
-
-
-#: The paper's published figures (Table 2, Table 3), for side-by-side comparison.
-PAPER_TABLE2 = {"phi_m_deg": 4.00, "theta_m_deg": 5.71, "beta_m_deg": 6.34, "beta_dot_m_deg_s": 13.45,
-                "beta_ddot_m_rad_s2": 1.84, "delta_ft_max_deg": 9.43, "delta_ft_mean_deg": 1.16,
-                "v_z_m_s": 99.88}
-PAPER_TABLE3 = {"V_max_V": 4.37, "omega_em_max_rad_s": 2.34, "tau_em_max_Nm": 0.66, "I_em_max_A": 19.86}

@@ -22,6 +22,8 @@ import numpy as np
 from scipy.linalg import solve_continuous_are
 from scipy.signal import place_poles
 
+from cosim.catalog.scenarios import paper_scenario
+from cosim.physics.errors import CosimError
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import ControllerParams, MotorParams, SpacecraftParams
 
@@ -32,7 +34,7 @@ METHODS = ("place", "lqr")
 LQR_STATE_SCALE = tuple(math.radians(v) for v in (5.0, 5.0, 10.0, 10.0, 10.0, 30.0))
 
 
-class UncontrollableError(ValueError):
+class UncontrollableError(CosimError, ValueError):
     """The linear model (A, B) is not controllable; the message gives the rank and the case."""
 
 
@@ -79,7 +81,6 @@ def controllability_rank(A: np.ndarray, B: np.ndarray, rtol: float | None = None
 
 def paper_poles() -> np.ndarray:
     """Closed-loop poles [1/s] of the paper's design: eig(A - B K), FAULHABER 3890 CR, N_g = 10."""
-    from cosim.catalog.scenarios import paper_scenario
     s = paper_scenario()
     model = paper_linear_model(s.spacecraft, s.motor, s.N_g, s.controller.spin)
     K = np.asarray(ControllerParams().K)[None, :]

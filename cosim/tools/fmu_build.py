@@ -1,123 +1,95 @@
-"""Build the tvc-cosim FMUs with pythonfmu and run FMU checks in a clean interpreter.
+"""Build the tvc-cosim FMUs with pythonfmu, the C vendor motor and the shipped systems.
 
-Not shipped inside the FMUs. All FMUs of one build share one staged copy of
-the shipped ``cosim`` sources and carry the same ``physics_hash`` stamp.
+Not shipped inside the FMUs. All FMUs of one build share one staged copy of the shipped
+packages (``sources.SHIPPED_PACKAGES``) and its ``BUILD_STAMP.json``; ``build_all`` also writes
+the build manifest (``manifest.py``), which ``ensure_built`` checks.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
-import subprocess
 import sys
 import tempfile
-import zipfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
-from xml.etree import ElementTree
 
 from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
+from cosim.tools.manifest import (
+    MANIFEST_FILE,
+    combined_hash,
+    file_hashes,
+    fmu_inputs,
+    shipped_inputs,
+    stale_build,
+    stale_fmus,
+    write_manifest,
+)
+from cosim.tools.sources import FMU_SCRIPTS, SHIPPED_PACKAGES, BuildError, Sources
+from cosim.tools.systems import write_paper_ssp, write_vendor_ssp
+from cosim.tools.vendor_build import build_vendor_motor
 
-#: Repository root (the directory holding the ``cosim`` package).
-ROOT = Path(__file__).resolve().parents[1]
-
-#: FMU name -> FMU script, relative to the repository root.
-DEFAULT_SCRIPTS: dict[str, str] = {
-    "spacecraft": "fmus/spacecraft/spacecraft_fmu.py",
-    "gimbal_motor": "fmus/gimbal_motor/gimbal_motor_fmu.py",
-    "controller": "fmus/controller/controller_fmu.py",
-}
-
-# Parts of the cosim package that are shipped in every FMU (glob patterns relative to ROOT).
-_SHIPPED = ("cosim/__init__.py", "cosim/fmi_support.py", "cosim/physics/**/*.py", "cosim/catalog/**/*")
-# Text files are hashed with LF line endings, so that a CRLF checkout gives the same hash.
-_TEXT_SUFFIXES = {".py", ".json", ".csv", ".txt", ".toml", ".yaml", ".yml", ".md"}
-_RESULT_TAG = "@@cosim-result@@"
-
-
-def shipped_files(root: Path = ROOT) -> list[str]:
-    """Return the sorted POSIX paths (relative to ``root``) of the shipped cosim sources."""
-    root = Path(root)
-    files = set()
-    for pattern in _SHIPPED:
-        for path in root.glob(pattern):
-            rel = path.relative_to(root)
-            if path.is_file() and "__pycache__" not in rel.parts and path.suffix != ".pyc":
-                files.add(rel.as_posix())
-    return sorted(files)
+#: The system ``ensure_built`` returns: the paper scenario.
+PAPER_SYSTEM = "tvc_paper.ssp"
 
 
-def physics_hash(root: Path = ROOT) -> str:
-    """Return the sha256 hex digest over the shipped cosim sources (not the FMU scripts).
+def stage_package(dest: Path, scripts: Mapping[str, Path], sources: Sources) -> Path:
+    """Copy the shipped packages to ``dest/cosim`` and stamp them for the FMUs of ``scripts``.
 
-    Each file contributes its relative POSIX path and its bytes (text files
-    with LF line endings), in sorted path order, so the digest is the same on
-    every machine and checkout.
+    The stamp (``BUILD_STAMP.json``) holds the hash of the shipped set, each script module's build
+    hash (shipped set and script) and every input file's hash.
     """
-    root = Path(root)
-    digest = hashlib.sha256()
-    for rel in shipped_files(root):
-        data = (root / rel).read_bytes()
-        if Path(rel).suffix in _TEXT_SUFFIXES:
-            data = data.replace(b"\r\n", b"\n")
-        digest.update(f"{rel}\0{len(data)}\0".encode())
-        digest.update(data)
-    return digest.hexdigest()
-
-
-def stage_package(dest: Path, root: Path = ROOT) -> Path:
-    """Copy the shipped cosim sources to ``dest/cosim`` and stamp them.
-
-    Returns
-    -------
-    pathlib.Path
-        The staged ``cosim`` folder, containing ``PHYSICS_HASH``.
-    """
-    root, dest = Path(root), Path(dest)
-    for rel in shipped_files(root):
-        target = dest / rel
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(root / rel, target)
-    package = dest / "cosim"
-    (package / STAMP_FILE).write_text(physics_hash(root) + "\n", encoding="utf-8")
+    package = Path(dest) / "cosim"
+    package.mkdir(parents=True)
+    shutil.copy2(sources.package_dir / "__init__.py", package / "__init__.py")
+    for name in SHIPPED_PACKAGES:
+        shutil.copytree(sources.package_dir / name, package / name,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    inputs = {**shipped_inputs(sources), **file_hashes(sources, scripts.values())}
+    stamp = {"package_hash": combined_hash(shipped_inputs(sources)),
+             "build_hashes": {script.stem: combined_hash(fmu_inputs(sources, script)) for script in scripts.values()},
+             "inputs": inputs}
+    (package / STAMP_FILE).write_text(json.dumps(stamp, indent=1, sort_keys=True) + "\n", encoding="utf-8")
     return package
 
 
-def build_fmus(out_dir: Path, scripts: Mapping[str, str | Path] | None = None,
-               root: Path = ROOT) -> dict[str, Path]:
-    """Build one FMU per script from a single staged, stamped copy of ``cosim``.
+def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = None,
+               sources: Sources | None = None) -> dict[str, Path]:
+    """Build one FMU per script from a single staged, stamped copy of the shipped packages.
 
     Parameters
     ----------
-    out_dir : pathlib.Path
+    out_dir : path
         Directory that receives ``<name>.fmu`` (created if missing).
     scripts : mapping of str to path, optional
-        FMU name -> pythonfmu script (relative paths are taken from ``root``);
-        default :data:`DEFAULT_SCRIPTS`. Script file names must be unique:
-        pythonfmu imports each one as a top-level module named after it.
-    root : pathlib.Path
-        Repository root holding the ``cosim`` package.
+        FMU name -> pythonfmu script; default the three FMUs of ``sources``. Script file names must
+        be unique: pythonfmu imports each one as a top-level module named after it.
+    sources : Sources, optional
+        Where the shipped packages and the FMU sources are (default: this installation's).
 
     Returns
     -------
     dict[str, pathlib.Path]
         FMU name -> built FMU file.
     """
-    root, out_dir = Path(root), Path(out_dir)
-    paths = {name: root / script for name, script in (scripts or DEFAULT_SCRIPTS).items()}
+    sources = sources or Sources()
+    out_dir = Path(out_dir)
+    paths = {name: Path(script) for name, script in scripts.items()} if scripts else \
+        {name: sources.script(name) for name in FMU_SCRIPTS}
     stems = [path.stem for path in paths.values()]
     clashes = {stem for stem in stems if stems.count(stem) > 1} | ({"cosim", "pythonfmu"} & set(stems))
     if clashes:
-        raise ValueError(f"FMU script module names must be unique and not shadow packages: {sorted(clashes)}")
+        raise BuildError(f"FMU script module names must be unique and not shadow packages: {sorted(clashes)}")
+    missing = [str(path) for path in paths.values() if not path.is_file()]
+    if missing:
+        raise BuildError(f"FMU scripts not found: {', '.join(missing)}")
     out_dir.mkdir(parents=True, exist_ok=True)
     built = {}
     saved_path = list(sys.path)
     with tempfile.TemporaryDirectory(prefix="tvc_stage_") as stage:
-        package = stage_package(Path(stage), root)
+        package = stage_package(Path(stage), paths, sources)
         try:
             for name, script in paths.items():
                 # pythonfmu imports the script by module name; drop a cached (possibly stale) copy
@@ -130,107 +102,40 @@ def build_fmus(out_dir: Path, scripts: Mapping[str, str | Path] | None = None,
     return built
 
 
-def build_all(out_dir: Path) -> dict[str, Path]:
-    """Build the three FMUs and the C vendor motor, and write the paper system ``tvc_paper.ssp``
-    and its vendor-motor variant ``tvc_vendor_motor.ssp`` next to them.
+def build_all(out_dir: str | Path, sources: Sources | None = None) -> dict[str, Path]:
+    """Build the three FMUs and the C vendor motor, write the paper system ``tvc_paper.ssp`` and
+    its vendor-motor variant ``tvc_vendor_motor.ssp`` next to them, then the build manifest.
 
     Returns
     -------
     dict[str, pathlib.Path]
         ``spacecraft``, ``gimbal_motor``, ``controller``, ``vendor_motor`` -> FMU file;
-        ``tvc_paper``, ``tvc_vendor_motor`` -> SSP file.
+        ``tvc_paper``, ``tvc_vendor_motor`` -> SSP file; ``manifest`` -> manifest.json.
     """
-    from cosim.tools.systems import write_paper_ssp, write_vendor_ssp   # not shipped in FMUs
-    from cosim.tools.vendor_build import build_vendor_motor
-
-    built = build_fmus(out_dir)
-    built["vendor_motor"] = build_vendor_motor(out_dir)
+    sources = sources or Sources()
+    out_dir = Path(out_dir)
+    (out_dir / MANIFEST_FILE).unlink(missing_ok=True)     # a build that stops half-way is not current
+    built = build_fmus(out_dir, sources=sources)
+    built["vendor_motor"] = build_vendor_motor(out_dir, source_dir=sources.vendor_dir)
     built["tvc_paper"] = write_paper_ssp(out_dir)
     built["tvc_vendor_motor"] = write_vendor_ssp(out_dir)
+    built["manifest"] = write_manifest(out_dir, sources)
     return built
 
 
-def fmu_stamp(fmu_path: str | Path) -> str:
-    """Return the ``physics_hash`` stamp of a built FMU (start value in its modelDescription.xml).
-
-    Raises
-    ------
-    ValueError
-        If the FMU declares no ``physics_hash`` variable.
-    """
-    with zipfile.ZipFile(fmu_path) as archive:
-        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-    for variable in root.iter("ScalarVariable"):
-        if variable.get("name") == "physics_hash":
-            return variable.find("String").get("start")
-    raise ValueError(f"{fmu_path}: no physics_hash variable (not built by cosim.tools.fmu_build)")
+def ensure_fmus(out_dir: str | Path, sources: Sources | None = None) -> dict[str, Path]:
+    """The three FMUs in ``out_dir``, built there first unless they are there and current
+    (nothing else: no vendor motor, no systems)."""
+    out_dir = Path(out_dir)
+    paths = {name: out_dir / f"{name}.fmu" for name in FMU_SCRIPTS}
+    if not all(path.is_file() for path in paths.values()) or stale_fmus(paths.values(), sources):
+        build_fmus(out_dir, sources=sources)
+    return paths
 
 
-def check_stamps(fmu_paths: Iterable[str | Path], root: Path = ROOT) -> list[str]:
-    """Return the stamp problems of FMUs meant to run together; empty if none.
-
-    FMUs without a stamp (vendor models) are not checked. A problem is an FMU whose stamp differs from :func:`physics_hash` of the working tree
-    (stale: rebuild it), or FMUs whose stamps differ from each other (different builds: in one
-    process they would all run the ``cosim`` of the first FMU loaded).
-    """
-    stamps = {}
-    for path in fmu_paths:
-        try:
-            stamps[Path(path)] = fmu_stamp(path)
-        except ValueError:
-            continue
-
-    current = physics_hash(root)
-    problems = [f"{path}: built from physics_hash {stamp}, the working tree has {current}: rebuild it"
-                for path, stamp in stamps.items() if stamp != current]
-    if len(set(stamps.values())) > 1:
-        problems.append("FMUs from different builds: " + ", ".join(
-            f"{path.name} = {stamp[:12]}" for path, stamp in stamps.items()))
-    return problems
-
-
-def run_isolated(source: str, payload: Any = None, timeout: float = 120.0) -> Any:
-    """Run Python code in a fresh interpreter that has not imported ``cosim``.
-
-    FMUs built with pythonfmu run in the importing process's interpreter and
-    use whatever ``cosim`` is already in ``sys.modules``; checks of a shipped
-    FMU must therefore not run in a process that imported the project.
-
-    Parameters
-    ----------
-    source : str
-        Code to run with ``python -I`` in an empty working directory. It sees
-        ``PAYLOAD`` (the JSON-decoded ``payload``) and calls ``emit(obj)``
-        once, last, to return a JSON-serializable result; the process ends there.
-    payload : Any
-        JSON-serializable input for the code.
-    timeout : float
-        Limit for the whole run [s].
-
-    Returns
-    -------
-    Any
-        The object passed to ``emit``.
-
-    Raises
-    ------
-    RuntimeError
-        If the process fails (including crashes) or emits nothing.
-    """
-    # emit() ends the process without interpreter finalization: FMU instances a check leaves
-    # open (after fmi2Fatal they must not be freed) are then never torn down after Python is.
-    prelude = (
-        "import json, os, sys\n"
-        "assert 'cosim' not in sys.modules\n"
-        "PAYLOAD = json.loads(sys.stdin.read())\n"
-        f"def emit(obj):\n    print({_RESULT_TAG!r} + json.dumps(obj), flush=True)\n"
-        "    sys.stderr.flush()\n    os._exit(0)\n"
-    )
-    with tempfile.TemporaryDirectory(prefix="tvc_run_") as cwd:
-        proc = subprocess.run([sys.executable, "-I", "-c", prelude + source], input=json.dumps(payload),
-                              capture_output=True, text=True, timeout=timeout, cwd=cwd)
-    results = [line[len(_RESULT_TAG):] for line in proc.stdout.splitlines() if line.startswith(_RESULT_TAG)]
-    if proc.returncode != 0 or not results:
-        raise RuntimeError(f"isolated run failed (exit code {proc.returncode}):\n"
-                           f"--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}")
-    return json.loads(results[-1])
+def ensure_built(out_dir: str | Path, sources: Sources | None = None) -> Path:
+    """The paper system in ``out_dir``, built there first unless the build there is current."""
+    out_dir = Path(out_dir)
+    if stale_build(out_dir, sources):
+        build_all(out_dir, sources)
+    return out_dir / PAPER_SYSTEM

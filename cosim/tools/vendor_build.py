@@ -1,4 +1,4 @@
-"""Build the C gearmotor FMU ``vendor_motor.fmu`` from ``fmus/vendor_motor_c``.
+"""Build the C gearmotor FMU ``vendor_motor.fmu`` from the sources in ``fmus/vendor_motor_c``.
 
 The FMU is a source FMU (modelDescription.xml + sources/) plus a platform binary compiled here
 with the C compiler against the FMI 2.0 headers that fmpy ships (``fmpy/c-code``). It needs only
@@ -6,7 +6,7 @@ Python, fmpy and a C compiler (gcc, or ``$CC``); no pythonfmu, no cmake. fmpy's 
 (:func:`fmpy.build.build_platform_binary`) is available as ``method="cmake"`` where cmake is
 installed. See docs/fmus/vendor_motor_c.md.
 
-Usage: ``python -m cosim.tools.vendor_build OUT_DIR`` or :func:`build_vendor_motor`.
+Usage: :func:`build_vendor_motor` (``tvc-cosim build`` builds it with the other FMUs).
 """
 
 from __future__ import annotations
@@ -21,10 +21,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-#: Repository root (the directory holding the ``cosim`` package).
-ROOT = Path(__file__).resolve().parents[1]
-#: The vendor FMU's source tree: modelDescription.xml and sources/.
-SOURCE_DIR = ROOT / "fmus" / "vendor_motor_c"
+from cosim.tools.sources import BuildError, Sources
+
 #: Name of the FMU file written by :func:`build_vendor_motor`.
 FMU_NAME = "vendor_motor.fmu"
 
@@ -34,7 +32,7 @@ CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
 _GUID_DEFINE = re.compile(r'#define\s+VM_GUID\s+"([^"]+)"')
 
 
-class VendorBuildError(RuntimeError):
+class VendorBuildError(BuildError):
     """The vendor FMU could not be built; the message says why (compiler output included)."""
 
 
@@ -48,12 +46,13 @@ def fmi2_include_dir() -> Path:
     return include
 
 
-def read_identity(source_dir: Path = SOURCE_DIR) -> tuple[str, str, list[str]]:
-    """Return (modelIdentifier, guid, source files) of the CoSimulation interface in the XML.
+def read_identity(source_dir: str | Path | None = None) -> tuple[str, str, list[str]]:
+    """Return (modelIdentifier, guid, source files) of the CoSimulation interface in the XML of
+    ``source_dir`` (default: the vendor motor of this installation's FMU sources).
 
     Raises VendorBuildError if the C sources define a different GUID than the XML.
     """
-    source_dir = Path(source_dir)
+    source_dir = Path(source_dir or Sources().vendor_dir)
     root = ElementTree.parse(source_dir / "modelDescription.xml").getroot()
     cosim = root.find("CoSimulation")
     if cosim is None:
@@ -119,7 +118,7 @@ def _zip(stage: Path, fmu: Path) -> None:
 
 
 def build_vendor_motor(out_dir: str | Path, method: str = "gcc", cc: str | None = None,
-                       source_dir: str | Path = SOURCE_DIR) -> Path:
+                       source_dir: str | Path | None = None) -> Path:
     """Build ``out_dir/vendor_motor.fmu`` (sources + binary for this platform) and return its path.
 
     Parameters
@@ -131,8 +130,10 @@ def build_vendor_motor(out_dir: str | Path, method: str = "gcc", cc: str | None 
         ``"cmake"``: fmpy's ``build_platform_binary`` (needs cmake and a toolchain it finds).
     cc : str, optional
         C compiler for the gcc route (default ``$CC`` or ``gcc``).
+    source_dir : path, optional
+        The vendor motor's source tree (default: that of this installation's FMU sources).
     """
-    source_dir, out_dir = Path(source_dir), Path(out_dir)
+    source_dir, out_dir = Path(source_dir or Sources().vendor_dir), Path(out_dir)
     identifier, _, _ = read_identity(source_dir)
     platform, suffix = _binary_dir()
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -167,23 +168,3 @@ def _cmake_binary(stage: Path, build_dir: Path) -> None:
         build_platform_binary(stage, build_dir=build_dir, cmake_options=options)
     except (subprocess.CalledProcessError, OSError) as err:
         raise VendorBuildError(f"fmpy/cmake build failed: {err}") from err
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m cosim.tools.vendor_build OUT_DIR [--cmake]``."""
-    import argparse
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("out_dir", type=Path)
-    parser.add_argument("--cmake", action="store_true", help="use fmpy's CMake route instead of gcc")
-    args = parser.parse_args(argv)
-    try:
-        print(build_vendor_motor(args.out_dir, method="cmake" if args.cmake else "gcc"))
-    except VendorBuildError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -12,32 +12,17 @@ import math
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
+from cosim.catalog.scenarios import paper_scenario
+from cosim.fmi.interfaces import CONTROLLER_FMU, DEFAULT_STEP, controller_from, controller_parameters
 from cosim.fmi.slave import TvcSlave
 from cosim.physics.controller import voltage_command, wheel_torques
-from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, ControllerParams, ParameterError, Scenario
+from cosim.physics.params import ParameterError, Scenario
+
 # A communication time within this fraction of a sample period after k * sample_period counts
 # as the sample instant k (communication times carry rounding errors).
 _SAMPLE_TOL = 1e-6
+_SAMPLE_PERIOD = ("sample_period", "s", 0.0, "0: outputs follow the inputs; > 0: sample-and-hold period")
 
-_CTRL = ControllerParams()
-_GAINS = ("K_phi", "K_theta", "K_omega_x", "K_omega_y", "K_beta", "K_beta_dot")
-
-# name, unit, start, description (fixed parameters)
-_PARAMETERS = (
-    ("K_phi", "V/rad", _CTRL.K[0], "Eq 11 gain on phi"),
-    ("K_theta", "V/rad", _CTRL.K[1], "Eq 11 gain on theta"),
-    ("K_omega_x", "V.s/rad", _CTRL.K[2], "Eq 11 gain on omega_x"),
-    ("K_omega_y", "V.s/rad", _CTRL.K[3], "Eq 11 gain on omega_y"),
-    ("K_beta", "V/rad", _CTRL.K[4], "Eq 11 gain on beta"),
-    ("K_beta_dot", "V.s/rad", _CTRL.K[5], "Eq 11 gain on beta_dot"),
-    ("tau_Rm", "N.m", _CTRL.tau_Rm, "reaction-wheel torque limit (Eq 12)"),
-    ("gamma", "1/(N.m.s)", _CTRL.gamma, "tanh gain of Eq 12"),
-    ("V_max", "V", _CTRL.V_max, "voltage command limit"),
-    ("spin", "rad/s", _CTRL.spin, "nominal spin rate used by Eq 12"),
-    ("tau_dx", "N.m", PAPER_DISTURBANCE_TORQUE, "known disturbance about body x used by Eq 12"),
-    ("tau_dy", "N.m", _CTRL.tau_d[1], "known disturbance about body y used by Eq 12"),
-    ("sample_period", "s", 0.0, "0: outputs follow the inputs; > 0: sample-and-hold period"),
-)
 _INPUTS = (
     ("phi", "rad", "3-2-1 Euler angle about x"),
     ("theta", "rad", "3-2-1 Euler angle about y"),
@@ -62,29 +47,25 @@ class Controller(TvcSlave):
 
     author = "tvc-cosim"
     description = "Gimbal voltage state feedback (Eq 11) and reaction-wheel torques (Eq 12)"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=1e-3)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=DEFAULT_STEP)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._ctrl = _CTRL
+        defaults = controller_parameters(paper_scenario())
+        self.register_real_parameters([*((p.name, p.unit, defaults[p.name], p.description)
+                                         for p in CONTROLLER_FMU), _SAMPLE_PERIOD])
+        self._ctrl = controller_from(defaults)
         self._time = 0.0           # [s] current communication time
         self._last_sample = None   # index k of the last sample taken, None before the first
         self._held = (0.0, 0.0, 0.0)
-        self.register_real_parameters(_PARAMETERS)
         self.register_real_inputs(_INPUTS)
         self.register_real_outputs(_OUTPUTS)
-
-    def _params(self) -> ControllerParams:
-        """ControllerParams from the parameter variables (known disturbance)."""
-        return ControllerParams(K=tuple(getattr(self, name) for name in _GAINS), tau_Rm=self.tau_Rm,
-                                gamma=self.gamma, spin=self.spin, V_max=self.V_max,
-                                tau_d=(self.tau_dx, self.tau_dy))
 
     def validate_parameters(self):
         """ControllerParams.validate (tau_Rm, gamma, V_max, spin > 0) and sample_period >= 0."""
         problems = self.require_nonnegative("sample_period")
         try:
-            self._params().validate()
+            controller_from(vars(self)).validate()
         except ParameterError as err:
             problems.append(str(err))
         return problems
@@ -94,7 +75,7 @@ class Controller(TvcSlave):
         self._time = start_time
 
     def initialize_state(self):
-        self._ctrl = self._params()
+        self._ctrl = controller_from(vars(self))
         self._last_sample = None
 
     def _law(self) -> tuple[float, float, float]:

@@ -4,37 +4,22 @@ A thin, stateless FMI 2.0 co-simulation wrapper around ``cosim.physics.gimbal_mo
 voltage command and gimbal rate in, gimbal torque out (direct feed-through). The rotor inertia
 is not in the torque (a speed-in/torque-out model has no beta_ddot); it is published as the
 calculated parameter ``J_reflected`` = J_rotor N_g^2, which the spacecraft carries as J_drive.
-Defaults: the FAULHABER 3890 CR from the shipped motor catalog. See docs/fmus/gimbal_motor.md.
+Defaults: the paper scenario's motor (FAULHABER 3890 CR) from the shipped motor catalog.
+See docs/fmus/gimbal_motor.md.
 """
-
-import math
-from dataclasses import replace
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from cosim.catalog.load import PAPER_MOTOR, load_catalog, load_motor
-from cosim.fmi.slave import TvcSlave, UnitReal
+from cosim.catalog.load import load_catalog
+from cosim.catalog.scenarios import paper_scenario
+from cosim.fmi.interfaces import DEFAULT_STEP, GIMBAL_MOTOR_FMU, MOTOR, motor_from, motor_parameters, parameter_values
+from cosim.fmi.slave import TvcSlave
+from cosim.fmi.units import UnitReal
 from cosim.physics.gimbal_motor import drive, reflected_inertia
 from cosim.physics.params import Scenario
 
-_DEFAULT = load_motor(PAPER_MOTOR)
-# MotorParams fields that are FMU parameters, and the values a catalog motor without the
-# optional ones gets (what cosim.physics.gimbal_motor assumes for None)
-_MOTOR_FIELDS = ("V_max", "tau_stall", "I_stall", "omega_max", "J_rotor", "c_f")
-_MISSING = {"I_stall": math.nan, "J_rotor": 0.0, "c_f": 0.0}
-
-# name, unit, start, description (fixed parameters)
-_PARAMETERS = (
-    ("V_max", "V", _DEFAULT.V_max, "rated voltage; the applied voltage is limited to +-V_max"),
-    ("tau_stall", "N.m", _DEFAULT.tau_stall, "stall torque at V_max"),
-    ("I_stall", "A", _DEFAULT.I_stall, "stall current at V_max"),
-    ("omega_max", "rad/s", _DEFAULT.omega_max, "no-load speed at V_max"),
-    ("J_rotor", "kg.m2", _DEFAULT.J_rotor, "rotor inertia J_em"),
-    ("c_f", "N.m.s/rad", _DEFAULT.c_f, "viscous friction coefficient"),
-    ("N_g", "1", Scenario.N_g, "gear ratio, motor speed / gimbal rate"),
-)
 _INPUTS = (
     ("V_cmd", "V", "voltage command (limited to +-V_max)"),
     ("beta_dot", "rad/s", "gimbal rate"),
@@ -54,18 +39,20 @@ class GimbalMotor(TvcSlave):
 
     author = "tvc-cosim"
     description = "DC motor with gearbox driving the gimbal (speed in, torque out)"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=1e-3)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=DEFAULT_STEP)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._motor = _DEFAULT
-        self.register_real_parameters(_PARAMETERS)
+        defaults = motor_parameters(paper_scenario())
+        self.register_real_parameters((p.name, p.unit, defaults[p.name], p.description)
+                                      for p in GIMBAL_MOTOR_FMU)
+        self._motor = motor_from(defaults)
         self.motor_name = ""
         self.register_variable(String(
             "motor_name", description="catalog motor overriding the numeric parameters at "
             "initialization; empty: use the numeric parameters",
             causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed))
-        self.J_reflected = reflected_inertia(_DEFAULT, self.N_g)
+        self.J_reflected = reflected_inertia(self._motor, self.N_g)
         self.register_variable(UnitReal(
             "J_reflected", "kg.m2", causality=Fmi2Causality.calculatedParameter,
             variability=Fmi2Variability.fixed,
@@ -87,19 +74,17 @@ class GimbalMotor(TvcSlave):
 
     def initialize_state(self):
         if self.motor_name:
-            self._motor = load_motor(self.motor_name)
-            missing = {name: value for name, value in _MISSING.items() if getattr(self._motor, name) is None}
+            self._motor = load_catalog()[self.motor_name]
+            missing = {p.field: p.absent for p in MOTOR if getattr(self._motor, p.field) is None}
             if missing:
                 note = ", so the current output is NaN" if "I_stall" in missing else ""
                 self.log(f"motor {self.motor_name!r} has no {', '.join(missing)} in the catalog: taken as "
                          + ", ".join(f"{name} = {value}" for name, value in missing.items()) + note,
                          Fmi2Status.warning)
-            for name in _MOTOR_FIELDS:
-                value = getattr(self._motor, name)
-                setattr(self, name, _MISSING[name] if value is None else float(value))
+            for name, value in parameter_values(self._motor, MOTOR).items():
+                setattr(self, name, value)
         else:
-            self._motor = replace(_DEFAULT, name="", source="FMU parameters",
-                                  **{name: getattr(self, name) for name in _MOTOR_FIELDS})
+            self._motor = motor_from(vars(self))
         self.J_reflected = reflected_inertia(self._motor, self.N_g)
 
     def update_outputs(self):

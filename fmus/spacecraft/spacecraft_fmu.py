@@ -2,7 +2,7 @@
 
 A thin FMI 2.0 co-simulation wrapper around ``cosim.physics.spacecraft``: the 12-state vector
 of ``spacecraft_rhs`` is integrated over each communication step with classical RK4
-(``cosim.fmi.slave.rk4_substeps``), n = ceil(h / max_substep) equal substeps, the inputs held
+(``cosim.physics.integrators.rk4_substeps``), n = ceil(h / max_substep) equal substeps, the inputs held
 (zero-order hold). The thrust is F_T for t < T_b and 0 after; a step that crosses T_b is split
 there. The outputs have no direct feed-through. See docs/fmus/spacecraft.md.
 """
@@ -14,53 +14,18 @@ from dataclasses import replace
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from cosim.catalog.load import PAPER_MOTOR, load_motor
-from cosim.fmi.slave import TvcSlave, rk4_substeps
-from cosim.physics.gimbal_motor import reflected_inertia
-from cosim.physics.params import InitialState, ParameterError, Scenario, SpacecraftParams
+from cosim.catalog.scenarios import paper_scenario
+from cosim.fmi.interfaces import DEFAULT_STEP, SPACECRAFT_FMU, spacecraft_from, spacecraft_parameters
+from cosim.fmi.slave import TvcSlave
+from cosim.physics.integrators import rk4_substeps
+from cosim.physics.params import ParameterError, Scenario
 from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs
 
 # A step at most this many substeps longer than max_substep still takes ceil(h / max_substep)
 # substeps without an extra one (communication step sizes carry rounding errors).
 _SUBSTEP_SLACK = 1e-9
+_MAX_SUBSTEP = ("max_substep", "s", 1e-3, "longest RK4 substep; a step h takes ceil(h / max_substep)")
 
-_SC = SpacecraftParams()
-_INIT = InitialState()
-
-# name, unit, start, description (fixed parameters)
-_PARAMETERS = (
-    ("m_s", "kg", _SC.m_s, "body mass"),
-    ("m_n", "kg", _SC.m_n, "nozzle mass"),
-    ("I_s1", "kg.m2", _SC.I_s1, "body axial (spin) inertia about its C.M."),
-    ("I_s2", "kg.m2", _SC.I_s2, "body transverse inertia about its C.M."),
-    ("I_n1", "kg.m2", _SC.I_n1, "nozzle axial inertia about its C.M."),
-    ("I_n2", "kg.m2", _SC.I_n2, "nozzle transverse inertia about its C.M."),
-    ("z_s", "m", _SC.z_s, "pivot behind the body C.M. along -z_s (Eq 8)"),
-    ("z_n", "m", _SC.z_n, "nozzle C.M. behind the pivot along -z_n (Eq 8)"),
-    ("x_s", "m", _SC.x_s, "x of rho_so, body C.M. offset (Eq 8)"),
-    ("y_s", "m", _SC.y_s, "y of rho_so, body C.M. offset (Eq 8)"),
-    ("F_T", "N", _SC.F_T, "thrust along nozzle +z while t < T_b"),
-    ("rho_nT_x", "m", _SC.rho_nT[0], "thrust point from the nozzle C.M., nozzle x"),
-    ("rho_nT_y", "m", _SC.rho_nT[1], "thrust point from the nozzle C.M., nozzle y"),
-    ("rho_nT_z", "m", _SC.rho_nT[2], "thrust point from the nozzle C.M., nozzle z"),
-    ("tau_couple_x", "N.m", _SC.tau_couple_B[0], "external couple on the body, body x"),
-    ("tau_couple_y", "N.m", _SC.tau_couple_B[1], "external couple on the body, body y"),
-    ("tau_couple_z", "N.m", _SC.tau_couple_B[2], "external couple on the body, body z"),
-    ("J_drive", "kg.m2", reflected_inertia(load_motor(PAPER_MOTOR), Scenario.N_g),
-     "drive inertia on the beta axis, J_em N_g^2: bind to the motor's J_reflected"),
-    ("T_b", "s", Scenario.T_b, "burn time: thrust F_T for t < T_b, 0 after"),
-    ("phi0", "rad", _INIT.phi, "initial 3-2-1 Euler angle phi"),
-    ("theta0", "rad", _INIT.theta, "initial 3-2-1 Euler angle theta"),
-    ("psi0", "rad", _INIT.psi, "initial 3-2-1 Euler angle psi"),
-    ("omega_x0", "rad/s", _INIT.omega_BN_B[0], "initial body rate about x"),
-    ("omega_y0", "rad/s", _INIT.omega_BN_B[1], "initial body rate about y"),
-    ("omega_z0", "rad/s", _INIT.omega_BN_B[2], "initial spin rate about z"),
-    ("beta0", "rad", _INIT.beta, "initial gimbal angle"),
-    ("beta_dot0", "rad/s", _INIT.beta_dot, "initial gimbal rate"),
-    ("h_rx0", "N.m.s", _INIT.h_rw[0], "initial wheel momentum about body x"),
-    ("h_ry0", "N.m.s", _INIT.h_rw[1], "initial wheel momentum about body y"),
-    ("max_substep", "s", 1e-3, "longest RK4 substep; a step h takes ceil(h / max_substep)"),
-)
 _INPUTS = (
     ("M_ox", "N.m", "drive torque on the nozzle about +x (the body feels -M_ox)"),
     ("tau_rx", "N.m", "wheel torque on the body about x (dh_rx/dt = -tau_rx)"),
@@ -87,24 +52,18 @@ class Spacecraft(TvcSlave):
 
     author = "tvc-cosim"
     description = "Spin-stabilized spacecraft with a 1-DoF gimbaled nozzle and two reaction wheels"
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=1e-3)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=Scenario.T_b, step_size=DEFAULT_STEP)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._x = initial_state(_INIT)
-        self._burn = self._coast = _SC
-        self.register_real_parameters(_PARAMETERS)
+        defaults = spacecraft_parameters(paper_scenario())
+        self.register_real_parameters([*((p.name, p.unit, defaults[p.name], p.description)
+                                         for p in SPACECRAFT_FMU), _MAX_SUBSTEP])
+        self._burn, initial = spacecraft_from(defaults)
+        self._coast = replace(self._burn, F_T=0.0)
+        self._x = initial_state(initial)
         self.register_real_inputs(_INPUTS)
         self.register_real_outputs((*row, ()) for row in _OUTPUTS)    # no direct feed-through
-
-    def _params(self) -> SpacecraftParams:
-        """SpacecraftParams from the parameter variables (thrust on)."""
-        return SpacecraftParams(
-            m_s=self.m_s, m_n=self.m_n, I_s2=self.I_s2, I_s1=self.I_s1, I_n2=self.I_n2,
-            I_n1=self.I_n1, z_s=self.z_s, z_n=self.z_n, x_s=self.x_s, y_s=self.y_s, F_T=self.F_T,
-            rho_nT=(self.rho_nT_x, self.rho_nT_y, self.rho_nT_z),
-            tau_couple_B=(self.tau_couple_x, self.tau_couple_y, self.tau_couple_z),
-            J_drive=self.J_drive)
 
     def validate_parameters(self):
         """SpacecraftParams.validate (its triangle-inequality warning is logged), T_b, max_substep."""
@@ -112,7 +71,7 @@ class Spacecraft(TvcSlave):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                self._params().validate()
+                spacecraft_from(vars(self))[0].validate()
             except ParameterError as err:
                 problems.append(str(err))
         for warning in caught:
@@ -120,12 +79,9 @@ class Spacecraft(TvcSlave):
         return problems
 
     def initialize_state(self):
-        self._burn = self._params()
+        self._burn, initial = spacecraft_from(vars(self))
         self._coast = replace(self._burn, F_T=0.0)
-        self._x = initial_state(InitialState(
-            phi=self.phi0, theta=self.theta0, psi=self.psi0,
-            omega_BN_B=(self.omega_x0, self.omega_y0, self.omega_z0),
-            beta=self.beta0, beta_dot=self.beta_dot0, h_rw=(self.h_rx0, self.h_ry0)))
+        self._x = initial_state(initial)
 
     def update_outputs(self):
         y = outputs(self._x)

@@ -13,12 +13,12 @@ def test_table1_loads_into_si():
     assert motor.k_t == pytest.approx(2.65 / 79)
 
 
-def test_motor_constants_eq4_and_torque_speed_line():
-    from cosim.physics.gimbal_motor import drive, torque_speed_line
+def test_motor_constants_eq4_and_the_motor_torque():
+    from cosim.physics.gimbal_motor import drive, motor_torque
     motor = load_motor("FAULHABER_3890_CR")
     assert motor.k1 == pytest.approx(18 / 540) and motor.k2 == pytest.approx(2.65 / 18)
     # the line passes through stall torque at zero speed and zero electromagnetic torque at no-load speed
-    assert torque_speed_line(motor.V_max, 0.0, motor) == pytest.approx(motor.tau_stall)
+    assert motor_torque(motor.V_max, 0.0, motor) == pytest.approx(motor.tau_stall)
     at_no_load = drive(motor.V_max, motor.omega_max / 10.0, motor, N_g=10.0)
     assert at_no_load.tau_m == pytest.approx(0.0, abs=1e-12)
     assert at_no_load.tau_em == pytest.approx(-motor.c_f * motor.omega_max)

@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from cosim.tools.fmu_build import run_isolated
 from cosim.physics.controller import voltage_command, wheel_torques
 from cosim.physics.params import ControllerParams
+from cosim.tools.isolated import run_isolated
 from tests.fmus.harness import HARNESS
 
 INPUTS = ["phi", "theta", "omega_x", "omega_y", "beta", "beta_dot", "h_rx", "h_ry"]

@@ -18,8 +18,14 @@ import pytest
 from fmpy.validation import validate_fmu
 from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
-from cosim.tools.fmu_build import ROOT, build_fmus, physics_hash, run_isolated
-from cosim.fmi.slave import TvcSlave, UnitReal, rk4_substeps, si_exponents
+from cosim.fmi.slave import STAMP_FILE, TvcSlave
+from cosim.fmi.units import UnitReal, si_exponents
+from cosim.physics.integrators import rk4_substeps
+from cosim.tools.fmu_build import build_fmus
+from cosim.tools.isolated import run_isolated
+from cosim.tools.manifest import combined_hash, content_hash
+from cosim.tools.sources import BuildError
+from tests import REPO
 from tests.fmus.harness import HARNESS
 
 TOY = Path(__file__).parent / "toy" / "toy_fmu.py"
@@ -74,14 +80,15 @@ def test_units_capabilities_and_stamp(toy_fmu, model_description):
     declared = {unit.get("name"): unit.find("BaseUnit").attrib for unit in md.iter("Unit")}
     assert set(declared) == {real.get("unit") for real in reals}
     assert declared["N.s/m"] == {"kg": "1", "s": "-1"}
-    # the stamp equals the hash of the cosim copy shipped in the very same archive
-    stamp = next(sv for sv in md.iter("ScalarVariable") if sv.get("name") == "physics_hash")
+    # the stamp is the hash of the cosim copy and the script shipped in the very same archive
+    stamp = next(sv for sv in md.iter("ScalarVariable") if sv.get("name") == "build_hash")
     assert (stamp.get("causality"), stamp.get("variability")) == ("local", "constant")
-    shipped = Path(toy_fmu).parent / "unzipped"
     with zipfile.ZipFile(toy_fmu) as archive:
-        archive.extractall(shipped)
-    assert stamp.find("String").get("start") == physics_hash(shipped / "resources")
-    assert (shipped / "resources" / "cosim" / "PHYSICS_HASH").read_text().strip() == stamp.find("String").get("start")
+        shipped = {name.removeprefix("resources/"): content_hash(archive.read(name), name)
+                   for name in archive.namelist()
+                   if name.startswith("resources/cosim/") and not name.endswith(STAMP_FILE)}
+        shipped["toy_fmu.py"] = content_hash(archive.read("resources/toy_fmu.py"), "toy_fmu.py")
+    assert stamp.find("String").get("start") == combined_hash(shipped)
 
 
 def test_model_structure(model_description):
@@ -109,7 +116,7 @@ init = outputs(f)
 f.set({"force": -2.0})                        # no doStep: only the feed-through output may change
 after_set = outputs(f)
 emit({"init": init, "after_set": after_set, "messages": f.messages,
-      "hash": f.fmu.getString([f.vr["physics_hash"]])[0].decode(),
+      "hash": f.fmu.getString([f.vr["build_hash"]])[0].decode(),
       "cosim": running_cosim(), "unzip": str(f.fmu.unzipDirectory)})
 ''', {"fmu": str(toy_fmu), "params": params})
     p = {**DEFAULTS, **params}
@@ -159,12 +166,12 @@ emit({"error": error, "messages": f.messages})  # no further FMI calls after fmi
 
 def test_host_cosim_shadows_the_fmu_copy(toy_fmu):
     """Evidence: a process that imported cosim first runs the FMU on that copy (and is warned)."""
-    result = run_isolated(f"sys.path.insert(0, {str(ROOT)!r})\nimport cosim.fmi.slave\n" + TOY_HARNESS + r'''
+    result = run_isolated(f"sys.path.insert(0, {str(REPO)!r})\nimport cosim.fmi.slave\n" + TOY_HARNESS + r'''
 f = open_fmu(PAYLOAD["fmu"], "toy")
 f.fmu.exitInitializationMode()
 emit({"messages": f.messages, "cosim": running_cosim()})
 ''', {"fmu": str(toy_fmu)})
-    assert Path(result["cosim"]) == ROOT / "cosim" / "__init__.py"
+    assert Path(result["cosim"]) == REPO / "cosim" / "__init__.py"
     warnings = [text for status, _, text in result["messages"] if status == 1]
     assert len(warnings) == 1 and "another 'cosim'" in warnings[0]
 
@@ -196,7 +203,7 @@ ok = execution.step(PAYLOAD["n"])
 emit({"ok": ok, "time": execution.status().current_time, "threads": len(threads),
       "main": threading.get_native_id() in threads,
       "out": observer.last_real_values(index, [vr["position"], vr["accel_demand"]]),
-      "hash": [s.decode() for s in observer.last_string_values(index, [vr["physics_hash"]])],
+      "hash": [s.decode() for s in observer.last_string_values(index, [vr["build_hash"]])],
       "cosim": sys.modules["cosim"].__file__})
 ''', {"fmu": str(toy_fmu), "n": n_steps})
     assert result["ok"] and result["time"] == n_steps * 1_000_000
@@ -250,23 +257,6 @@ def test_registration_rules():
         si_exponents("furlong")
 
 
-def test_physics_hash_is_content_and_path_based(tmp_path):
-    files = {"cosim/__init__.py": b"x = 1\n", "cosim/fmi_support.py": b"y = 2\n",
-             "cosim/physics/a.py": b"z = 3\n", "cosim/catalog/motor.toml": b"k = 4\n",
-             "cosim/reference/skip.py": b"not shipped\n"}
-    for rel, data in files.items():
-        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / rel).write_bytes(data)
-    digest = physics_hash(tmp_path)
-    (tmp_path / "cosim/physics/a.py").write_bytes(b"z = 3\r\n")
-    (tmp_path / "cosim/reference/skip.py").write_bytes(b"changed\n")
-    (tmp_path / "cosim/physics/__pycache__").mkdir()
-    (tmp_path / "cosim/physics/__pycache__/a.cpython-311.pyc").write_bytes(b"\0")
-    assert physics_hash(tmp_path) == digest
-    (tmp_path / "cosim/catalog/motor.toml").write_bytes(b"k = 5\n")
-    assert physics_hash(tmp_path) != digest
-
-
 def test_build_rejects_clashing_module_names(tmp_path):
-    with pytest.raises(ValueError, match="unique"):
+    with pytest.raises(BuildError, match="unique"):
         build_fmus(tmp_path, {"a": "fmus/a/x_fmu.py", "b": "fmus/b/x_fmu.py"})

@@ -2,9 +2,9 @@
 
 import pytest
 
-from cosim.tools.fmu_build import ROOT
+from tests import REPO
 
-DOCS = ROOT / "docs" / "fmus"
+DOCS = REPO / "docs" / "fmus"
 HEADER = "| name | causality | variability | unit | description | sign convention |"
 
 

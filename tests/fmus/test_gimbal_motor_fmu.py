@@ -8,9 +8,9 @@ from dataclasses import replace
 
 import pytest
 
-from cosim.tools.fmu_build import run_isolated
 from cosim.catalog.load import load_catalog, load_motor
 from cosim.physics.gimbal_motor import drive, reflected_inertia
+from cosim.tools.isolated import run_isolated
 from tests.fmus.harness import HARNESS
 
 OUTPUTS = ["M_ox", "current", "omega_em", "tau_em", "V"]

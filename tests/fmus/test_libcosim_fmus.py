@@ -11,7 +11,7 @@ main thread (with a worker pool they run on a libcosim worker thread).
 
 import pytest
 
-from cosim.tools.fmu_build import run_isolated
+from cosim.tools.isolated import run_isolated
 from tests.fmus.harness import HARNESS
 
 N_STEPS = 300
@@ -76,7 +76,7 @@ ok = execution.step(PAYLOAD["n"])
 emit({"ok": ok, "time": execution.status().current_time,
       "threads": sorted(threads), "main": threading.get_native_id(),
       "out": observer.last_real_values(index, [vr[name] for name in PAYLOAD["out"]]),
-      "hash": observer.last_string_values(index, [vr["physics_hash"]])[0].decode(),
+      "hash": observer.last_string_values(index, [vr["build_hash"]])[0].decode(),
       "cosim": sys.modules["cosim"].__file__})
 '''
 
@@ -84,7 +84,7 @@ FMPY_RUN = HARNESS + r'''
 f = open_fmu(PAYLOAD["fmu"], "ref", PAYLOAD["values"])
 f.fmu.exitInitializationMode()
 rows = f.run([[i * PAYLOAD["h"], PAYLOAD["h"], {}] for i in range(PAYLOAD["n"])], PAYLOAD["out"])
-emit({"out": rows[-1], "hash": f.fmu.getString([f.vr["physics_hash"]])[0].decode()})
+emit({"out": rows[-1], "hash": f.fmu.getString([f.vr["build_hash"]])[0].decode()})
 '''
 
 

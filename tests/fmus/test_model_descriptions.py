@@ -1,15 +1,21 @@
-"""modelDescription.xml of the three built FMUs, and the physics_hash stamp (stale detection)."""
+"""modelDescription.xml of the three built FMUs, and the build stamps (stale-build detection)."""
 
+import json
 import shutil
 import subprocess
 import sys
+import zipfile
 
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim.tools.fmu_build import (DEFAULT_SCRIPTS, ROOT, build_all, build_fmus, check_stamps, fmu_stamp,
-                         physics_hash, run_isolated, shipped_files)
+from cosim.tools.fmu_build import build_all, build_fmus, ensure_built
+from cosim.tools.isolated import run_isolated
+from cosim.tools.manifest import MANIFEST_FILE, stale_build, stale_fmus, stale_system
+from cosim.tools.sources import FMU_SCRIPTS, SHIPPED_PACKAGES, Sources
 from tests.fmus.harness import HARNESS
+
+pytestmark = pytest.mark.integration
 
 NAMES = ["spacecraft", "gimbal_motor", "controller"]
 # output -> direct feed-through inputs (the contract with the master)
@@ -23,16 +29,25 @@ DEPENDENCIES = {
 
 
 def test_the_default_build_makes_all_three(fmus):
-    assert list(fmus) == NAMES == list(DEFAULT_SCRIPTS)
+    assert list(fmus) == NAMES == list(FMU_SCRIPTS)
     assert all(path.is_file() for path in fmus.values())
 
 
-def test_build_all_writes_the_fmus_and_the_paper_system(tmp_path):
-    built = build_all(tmp_path)
-    assert list(built) == NAMES + ["vendor_motor", "tvc_paper", "tvc_vendor_motor"]
-    assert all(path.is_file() and path.parent == tmp_path for path in built.values())
-    assert built["tvc_paper"].name == "tvc_paper.ssp"
-    assert check_stamps([built[name] for name in NAMES + ["vendor_motor"]]) == []   # vendor: unstamped
+@pytest.fixture(scope="module")
+def full_build(tmp_path_factory):
+    """build_all into a fresh folder."""
+    out = tmp_path_factory.mktemp("full_build")
+    return out, build_all(out)
+
+
+def test_build_all_writes_the_fmus_the_systems_and_the_manifest(full_build):
+    out, built = full_build
+    assert list(built) == NAMES + ["vendor_motor", "tvc_paper", "tvc_vendor_motor", "manifest"]
+    assert all(path.is_file() and path.parent == out for path in built.values())
+    assert built["tvc_paper"].name == "tvc_paper.ssp" and built["manifest"].name == MANIFEST_FILE
+    assert stale_build(out) == []
+    assert stale_fmus([built[name] for name in NAMES + ["vendor_motor"]]) == []
+    assert stale_system(built["tvc_paper"], [built[name] for name in NAMES]) == []
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -61,29 +76,81 @@ def test_units_on_every_real_and_declared_dependencies(model_descriptions, name)
     assert all("dependencies" in u.attrib for u in md.find("ModelStructure/Outputs"))
 
 
-def test_stamps_are_current_and_equal(fmus):
-    stamps = {fmu_stamp(path) for path in fmus.values()}
-    assert stamps == {physics_hash()}
-    assert check_stamps(fmus.values()) == []
+def test_each_fmu_carries_its_own_build_hash(full_build):
+    """The build_hash variable differs per FMU (its script is part of it) and equals the manifest's."""
+    _, built = full_build
+    manifest = json.loads(built["manifest"].read_text())
+    hashes = {name: manifest[f"{name}.fmu"]["hash"] for name in NAMES}
+    for name in NAMES:
+        with zipfile.ZipFile(built[name]) as archive:
+            assert 'name="build_hash"' in (md := archive.read("modelDescription.xml").decode())
+        assert f'start="{hashes[name]}"' in md
+    assert len(set(hashes.values())) == 3
 
 
-def test_a_stale_fmu_is_detected(fmus, tmp_path):
-    """A build from modified physics carries another stamp: check_stamps and the FMU itself say so."""
-    staged = tmp_path / "tree"
-    for rel in shipped_files(ROOT):
-        (staged / rel).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / rel, staged / rel)
-    with open(staged / "cosim/physics/gimbal_motor.py", "a", encoding="utf-8") as source:
+@pytest.fixture()
+def sources_copy(tmp_path):
+    """A copy of the shipped packages, the systems writer, the master and the FMU sources."""
+    ours = Sources()
+    package = tmp_path / "cosim"
+    package.mkdir()
+    shutil.copy2(ours.package_dir / "__init__.py", package / "__init__.py")
+    for name in (*SHIPPED_PACKAGES, "master", "tools"):
+        shutil.copytree(ours.package_dir / name, package / name, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(ours.fmu_dir, tmp_path / "fmus", ignore=shutil.ignore_patterns("__pycache__"))
+    return Sources(package, tmp_path / "fmus")
+
+
+def test_an_edited_wrapper_makes_its_fmu_and_the_systems_stale(full_build, sources_copy):
+    out, built = full_build
+    assert stale_build(out, sources_copy) == []
+    with open(sources_copy.script("gimbal_motor"), "a", encoding="utf-8") as script:
+        script.write("\n# a change after the last build\n")
+    problems = stale_build(out, sources_copy)
+    assert [p.split(":")[0] for p in problems] == [str(out / n) for n in ("gimbal_motor.fmu", "tvc_paper.ssp",
+                                                                         "tvc_vendor_motor.ssp")]
+    assert all("fmus/gimbal_motor/gimbal_motor_fmu.py changed" in p for p in problems)
+    (fmu_problem,) = stale_fmus([built[name] for name in NAMES], sources_copy)   # the stamps inside the FMUs
+    assert fmu_problem.startswith(str(built["gimbal_motor"])) and "gimbal_motor_fmu.py changed" in fmu_problem
+    assert stale_system(built["tvc_paper"], [built["spacecraft"]], sources_copy)[0].startswith(
+        str(built["tvc_paper"]))
+
+
+def test_edited_physics_and_vendor_sources_are_named(full_build, sources_copy):
+    _, built = full_build
+    with open(sources_copy.package_dir / "physics" / "controller.py", "a", encoding="utf-8") as source:
         source.write("\n# a change after the last build\n")
-    script = ROOT / DEFAULT_SCRIPTS["gimbal_motor"]
-    stale = build_fmus(tmp_path / "out", {"gimbal_motor": script}, root=staged)["gimbal_motor"]
-    assert fmu_stamp(stale) == physics_hash(staged) != physics_hash()
-    problems = check_stamps([fmus["spacecraft"], stale])
+    (sources_copy.vendor_dir / "sources" / "vendor_motor_model.c").write_text("/* changed */\n")
+    problems = stale_fmus([built[name] for name in [*NAMES, "vendor_motor"]], sources_copy)
+    assert len(problems) == 4
+    assert all("cosim/physics/controller.py changed" in p for p in problems[:3])
+    assert "fmus/vendor_motor_c/sources/vendor_motor_model.c changed" in problems[3]
+
+
+def test_ensure_built_rebuilds_a_stale_build(tmp_path, sources_copy):
+    out = tmp_path / "out"
+    ssp = ensure_built(out, sources_copy)
+    assert ssp == out / "tvc_paper.ssp" and stale_build(out, sources_copy) == []
+    first = (out / "controller.fmu").stat().st_mtime_ns
+    assert ensure_built(out, sources_copy) == ssp and (out / "controller.fmu").stat().st_mtime_ns == first
+    with open(sources_copy.script("controller"), "a", encoding="utf-8") as script:
+        script.write("\n# a change after the last build\n")
+    assert stale_build(out, sources_copy)
+    ensure_built(out, sources_copy)
+    assert stale_build(out, sources_copy) == []
+
+
+def test_fmus_of_different_physics_are_named_and_warn_at_run_time(fmus, tmp_path, sources_copy):
+    """A build from modified physics is another build: stale_fmus says so, and in one process the
+    FMU loaded second runs the first one's cosim and warns at initialization."""
+    with open(sources_copy.package_dir / "physics" / "gimbal_motor.py", "a", encoding="utf-8") as source:
+        source.write("\n# a change after the last build\n")
+    script = Sources().script("gimbal_motor")
+    stale = build_fmus(tmp_path / "out", {"gimbal_motor": script}, sources_copy)["gimbal_motor"]
+    problems = stale_fmus([fmus["spacecraft"], stale])
     assert len(problems) == 2
-    assert str(stale) in problems[0] and "rebuild" in problems[0]
+    assert str(stale) in problems[0] and "cosim/physics/gimbal_motor.py changed" in problems[0]
     assert "different builds" in problems[1]
-    # at run time: a process that loaded the current spacecraft FMU first runs its cosim for both,
-    # and the stale motor FMU warns at initialization
     result = run_isolated(HARNESS + r'''
 sc = open_fmu(PAYLOAD["current"], "sc")
 sc.fmu.exitInitializationMode()
@@ -91,6 +158,6 @@ motor = open_fmu(PAYLOAD["stale"], "motor")
 motor.fmu.exitInitializationMode()
 emit({"sc": sc.messages, "motor": motor.messages})
 ''', {"current": str(fmus["spacecraft"]), "stale": str(stale)})
-    assert not any("physics_hash" in text for _, _, text in result["sc"])
+    assert not any("another 'cosim'" in text for _, _, text in result["sc"])
     warnings = [text for status, _, text in result["motor"] if status == 1]
-    assert len(warnings) == 1 and fmu_stamp(stale) in warnings[0] and physics_hash() in warnings[0]
+    assert len(warnings) == 1 and "another 'cosim'" in warnings[0]

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.tools.fmu_build import run_isolated
 from cosim.physics.params import InitialState, SpacecraftParams
 from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs
+from cosim.tools.isolated import run_isolated
 from tests.fmus.harness import HARNESS
 
 OUTPUTS = ["phi", "theta", "psi", "omega_x", "omega_y", "omega_z", "beta", "beta_dot",

@@ -17,16 +17,30 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CoSimulation, fmi2Error, fmi2OK,
-                       fmi2Warning, free)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2CoSimulation,
+    fmi2Error,
+    fmi2OK,
+    fmi2Warning,
+    free,
+)
 from fmpy.logging import addLoggerProxy
 from fmpy.validation import validate_fmu
 
 from cosim.catalog.load import load_motor
-from cosim.fmi.slave import si_exponents
+from cosim.fmi.units import si_exponents
 from cosim.physics.gimbal_motor import drive, reflected_inertia
-from cosim.tools.vendor_build import SOURCE_DIR, VendorBuildError, build_vendor_motor, compile_binary, read_identity
+from cosim.tools.sources import Sources
+from cosim.tools.vendor_build import VendorBuildError, build_vendor_motor, compile_binary, read_identity
+
+SOURCE_DIR = Sources().vendor_dir
+pytestmark = pytest.mark.integration
 
 # Vendor defaults (FAULHABER 3890 CR 18 V class), as in vendor_motor_model.c.
 DEFAULTS = {
@@ -188,14 +202,6 @@ def test_guid_mismatch_is_caught_at_build(tmp_path):
         build_vendor_motor(tmp_path / "out", source_dir=src)
 
 
-def test_command_line_build(tmp_path, capsys):
-    from cosim.tools.vendor_build import main
-
-    assert main([str(tmp_path)]) == 0
-    assert capsys.readouterr().out.strip() == str(tmp_path / "vendor_motor.fmu")
-    assert validate_fmu(str(tmp_path / "vendor_motor.fmu")) == []
-
-
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
 def test_fmpy_cmake_route_builds_the_same_model(tmp_path, fmu_path):
     cmake_fmu = build_vendor_motor(tmp_path / "cmake", method="cmake")
@@ -273,7 +279,7 @@ def test_one_step_is_the_exact_exponential(motor_factory, h):
 
 def test_stable_with_steps_much_longer_than_the_electrical_time_constant(motor_factory):
     p = DEFAULTS
-    assert 10e-3 > 20 * p["L_a"] / p["R_a"]   # h = 10 ms is ~23 electrical time constants
+    assert 20 * p["L_a"] / p["R_a"] < 10e-3   # h = 10 ms is ~23 electrical time constants
     motor = motor_factory(params={"i_a0": 30.0}, inputs={"u_cmd": -3.0, "w_out": 0.7})
     i_ss = steady_current(p, -3.0, 0.7)
     decay = math.exp(-10e-3 * p["R_a"] / p["L_a"])

@@ -7,10 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.tools.fmu_build import run_isolated
-from cosim.master import (AlgebraicLoopError, SimulationError, SystemValidationError, read_system,
-                          simulate, write_ssd)
+from cosim.master import AlgebraicLoopError, SimulationError, SystemValidationError, read_system, simulate, write_ssd
 from cosim.master.system import Component, Connection, Connector, System
+from cosim.tools.isolated import run_isolated
 
 LIBCOSIM_RUN = """
 from libcosimpy.CosimExecution import CosimExecution
@@ -45,7 +44,7 @@ def run_libcosim(paper, ssp_dir: Path, step: float, stop: float = 1.0) -> np.nda
     """libcosim (libcosimpy, numWorkerThreads 0) on the shipped system at ``step``, in a clean process."""
     paper.step_size = step
     ssd = write_ssd(paper, ssp_dir / f"SystemStructure_{step * 1e6:.0f}us.ssd")
-    steps = int(round(stop / step))
+    steps = round(stop / step)
     return np.array(run_isolated(LIBCOSIM_RUN, {"ssd_dir": str(ssd), "names": NAMES, "steps": steps}))
 
 
@@ -87,9 +86,10 @@ def test_initial_values_propagated_before_the_first_step(paper):
 
 
 def test_iterative_step_converges_and_is_more_accurate(paper):
-    from cosim.reference.monolithic import simulate_reference
-    from cosim.catalog.scenarios import paper_scenario
     from dataclasses import replace
+
+    from cosim.catalog.scenarios import paper_scenario
+    from cosim.reference.monolithic import simulate_reference
     h, T = 4e-3, 2.0
     reference = simulate_reference(replace(paper_scenario(), T_b=T), t_eval=np.arange(501) * h)
     errors = {}
@@ -198,7 +198,8 @@ def test_algebraic_loop_is_detected(paper_build, tmp_path):
     system = System("loop", tmp_path / "loop.ssd", components,
                     [Connection("a", "y_direct", "b", "u"), Connection("b", "y_direct", "a", "u")],
                     stop_time=0.1, step_size=0.01)
-    with pytest.raises(AlgebraicLoopError, match=r"a\.y_direct -> b\.y_direct -> a\.y_direct|b\.y_direct -> a\.y_direct -> b\.y_direct"):
+    loop = r"a\.y_direct -> b\.y_direct -> a\.y_direct|b\.y_direct -> a\.y_direct -> b\.y_direct"
+    with pytest.raises(AlgebraicLoopError, match=loop):
         simulate(system)
 
 

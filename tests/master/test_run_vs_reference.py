@@ -5,9 +5,9 @@ import json
 import numpy as np
 import pytest
 
+from cosim.catalog.scenarios import paper_scenario
 from cosim.cli import main
 from cosim.reference.monolithic import simulate_reference
-from cosim.catalog.scenarios import paper_scenario
 
 
 @pytest.fixture(scope="module")

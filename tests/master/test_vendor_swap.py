@@ -6,7 +6,8 @@ import pytest
 
 from cosim.master import read_system, simulate, write_ssd
 from cosim.master.system import NS
-from cosim.tools.systems import trajectory, vendor_motor_system
+from cosim.paper.cosimulation import trajectory
+from cosim.tools.systems import vendor_motor_system
 
 BURN = 10.0    # [s] the Table 3 peaks all fall in the first 2 s of the burn
 
@@ -19,7 +20,6 @@ def systems(paper_build):
 
 
 def test_only_the_description_changes(systems, tmp_path):
-    paper, vendor = systems
     trees = {}
     for system in systems:
         path = write_ssd(system, tmp_path / f"{system.name}.ssd")
@@ -28,7 +28,8 @@ def test_only_the_description_changes(systems, tmp_path):
     components = lambda root: {c.get("name"): ET.tostring(c) for c in root.iterfind(".//ssd:Component", NS)}
     ca, cb = components(a), components(b)
     assert {k for k in ca if ca[k] != cb[k]} == {"gimbal_motor"}
-    changed = [(x.attrib, y.attrib) for x, y in zip(a.iterfind(".//ssd:Connection", NS), b.iterfind(".//ssd:Connection", NS))
+    pairs = zip(a.iterfind(".//ssd:Connection", NS), b.iterfind(".//ssd:Connection", NS))
+    changed = [(x.attrib, y.attrib) for x, y in pairs
                if x.attrib != y.attrib]
     assert changed and all("gimbal_motor" in (x["startElement"], x["endElement"]) for x, _ in changed)
     assert ET.tostring(a.find("ssd:DefaultExperiment", NS)) == ET.tostring(b.find("ssd:DefaultExperiment", NS))

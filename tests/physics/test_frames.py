@@ -3,8 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.physics.frames import (dcm_from_quaternion, euler321_from_dcm, euler321_rates,
-                                  quaternion_from_euler321, rot_x)
+from cosim.physics.frames import dcm_from_quaternion, euler321_from_dcm, euler321_rates, quaternion_from_euler321, rot_x
 
 
 def test_quaternion_euler_round_trip():

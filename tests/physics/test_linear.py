@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 
 from cosim.catalog.load import load_motor
-from cosim.physics.linear import (max_relative_difference, nonlinear_rates, numerical_linear_model,
-                                  paper_linear_model)
-from cosim.physics.params import SpacecraftParams
 from cosim.catalog.scenarios import paper_scenario
+from cosim.physics.linear import max_relative_difference, nonlinear_rates, numerical_linear_model, paper_linear_model
+from cosim.physics.params import SpacecraftParams
 
 MOTOR = load_motor("FAULHABER_3890_CR")
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from cosim.catalog.scenarios import paper_scenario
 from cosim.physics.linear import paper_linear_model
 from cosim.reference.monolithic import simulate_linear, simulate_reference
-from cosim.catalog.scenarios import paper_scenario
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +43,7 @@ def test_mean_deviation_gap_is_the_spin_loss_residual(couple_runs):
     assert mean_gap == pytest.approx(tail, rel=0.25)
 
 
+@pytest.mark.integration
 def test_reference_meets_its_stated_tolerance():
     """Halving the tolerance changes Table 2 and 3 by far less than the 1 % the co-simulation needs."""
     s = paper_scenario("couple-x")
@@ -54,12 +55,13 @@ def test_reference_meets_its_stated_tolerance():
 
 
 def test_rw_law_rejects_the_disturbance_and_delta_v_is_close_to_desired(couple_runs):
-    s, nonlinear, _ = couple_runs
+    _, nonlinear, _ = couple_runs
     assert nonlinear["h_ry"][-1] == pytest.approx(-12.64 / 6.0, rel=1e-9)
     assert np.max(np.abs(nonlinear["tau_rx"])) <= 0.2 and np.max(np.abs(nonlinear["tau_ry"])) <= 0.2
     assert 99.5 < nonlinear["dv_z"][-1] < 100.0
 
 
+@pytest.mark.integration
 def test_estimated_disturbance_converges_to_the_couple():
     s = paper_scenario("couple-x", rw_disturbance="estimated")
     tr = simulate_reference(s)
@@ -69,6 +71,7 @@ def test_estimated_disturbance_converges_to_the_couple():
     assert tr["delta_FT"][-1] < 1e-6           # the spin-loss residual is rejected too
 
 
+@pytest.mark.integration
 def test_estimated_disturbance_includes_the_cm_imbalance():
     """For a real body C.M. offset the observer finds Eq 9's torque plus M spin^2 L y_s."""
     s = paper_scenario("offset-y", rw_disturbance="estimated")

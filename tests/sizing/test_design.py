@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 
 from cosim.catalog.load import load_motor
-from cosim.sizing.design import UncontrollableError, controllability_rank, design_gains, paper_poles
+from cosim.catalog.scenarios import paper_scenario
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import ControllerParams
-from cosim.catalog.scenarios import paper_scenario
+from cosim.sizing.design import UncontrollableError, controllability_rank, design_gains, paper_poles
 
 
 def _sorted(eig):

@@ -5,8 +5,10 @@ import pytest
 
 from cosim.catalog.load import load_catalog, load_motor
 from cosim.cli import main
-from cosim.sizing.cases import QUANTITIES, assess, motor_scenario, paper_burn, run, size_one, verdict
 from cosim.reference.trajectory import Trajectory
+from cosim.sizing.assessment import QUANTITIES, assess, verdict
+from cosim.sizing.cases import motor_scenario, paper_burn, size_one
+from cosim.sizing.engines import run
 
 LIMITS = {"V": 18.0, "omega_em": 540.0, "tau_em": 2.65, "current": 79.0}
 

@@ -3,7 +3,8 @@ import csv
 import pytest
 
 from cosim.cli import main
-from cosim.sizing.sweep import HEADER, SweepError, load_study, parse_study, run_sweep
+from cosim.sizing.study import STUDIES_DIR, SweepError, load_study, parse_study
+from cosim.sizing.sweep import HEADER, run_sweep
 
 SMALL = """
 [study]
@@ -81,7 +82,8 @@ def test_failed_run_is_recorded_with_its_error(tmp_path, client):
 
 
 def test_config_validation_names_the_unknown_parameter(tmp_path):
-    with pytest.raises(SweepError, match=r"\[grid\]: unknown parameter 'offset.angle' \(did you mean 'offset.angle_deg'"):
+    did_you_mean = r"\[grid\]: unknown parameter 'offset.angle' \(did you mean 'offset.angle_deg'"
+    with pytest.raises(SweepError, match=did_you_mean):
         _study(tmp_path, '[grid]\n"offset.angle" = [0, 90]\n')
     with pytest.raises(SweepError, match=r"unknown parameter 'spacecraft.mass'"):
         parse_study({"fixed": {"spacecraft": {"mass": 3.0}}})
@@ -99,23 +101,23 @@ def test_config_validation_lists_every_problem():
 
 
 def test_monte_carlo_draws_are_reproducible():
+    motors = ["MAXON", "FAULHABER_3890_CR"]
     data = {"study": {"seed": 3, "samples": 5}, "random": {"spacecraft.F_T": {"dist": "normal", "mean": 316, "std": 5},
-                                                            "motor": {"dist": "choice", "values": ["MAXON", "FAULHABER_3890_CR"]}}}
+                                                            "motor": {"dist": "choice", "values": motors}}}
     a, b = parse_study(data).runs(), parse_study(data).runs()
     assert [r["run_id"] for r in a] == [r["run_id"] for r in b] and len({r["run_id"] for r in a}) == 5
     assert len({r["spacecraft.F_T"] for r in a}) == 5
 
 
 def test_offset_study_ships_and_validates():
-    from pathlib import Path
-
-    import cosim
-    study = load_study(Path(cosim.__file__).parent / "studies" / "offset_study.toml")
+    study = load_study("offset_study")                  # a shipped study, by name
+    assert study.source == str(STUDIES_DIR / "offset_study.toml")
     runs = study.runs()
     assert len(runs) == 3 * 12 * 2
     assert {r["offset.kind"] for r in runs} == {"body", "thrust-point", "couple"}
 
 
+@pytest.mark.integration
 def test_sweep_cli_with_local_cluster(tmp_path, capsys):
     config = tmp_path / "cli.toml"
     config.write_text(SMALL.replace('offset.angle_deg = [0, 90]', 'offset.angle_deg = [0]')

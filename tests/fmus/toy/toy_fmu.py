@@ -11,7 +11,9 @@ force input would cause, a direct feed-through of ``force``.
 import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
-from cosim.fmi.slave import TvcSlave, UnitReal, rk4_substeps
+from cosim.fmi.slave import TvcSlave
+from cosim.fmi.units import UnitReal
+from cosim.physics.integrators import rk4_substeps
 
 HOLD_STEPS = 3
 N_SUB = 4

@@ -7,7 +7,8 @@ import math
 
 from pythonfmu import Fmi2Causality, Fmi2Variability
 
-from cosim.fmi.slave import TvcSlave, UnitReal
+from cosim.fmi.slave import TvcSlave
+from cosim.fmi.units import UnitReal
 
 
 class Faulty(TvcSlave):

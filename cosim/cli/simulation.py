@@ -1,0 +1,123 @@
+"""``tvc-cosim build``, ``run`` (co-simulate a system) and ``validate`` (against the reference)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from cosim.cli.common import DEFAULT_BUILD_DIR, parse_sets
+from cosim.master import ALGORITHMS
+from cosim.paper.tables import format_tables
+
+
+def cmd_build(args) -> int:
+    from cosim.tools.fmu_build import build_all
+
+    for path in build_all(args.out).values():
+        print(f"wrote {path}")
+    return 0
+
+
+def _system_path(args) -> str:
+    """The system of ``run`` / ``validate``: the one given, else the paper's, built if not current."""
+    from cosim.tools.fmu_build import ensure_built
+
+    return args.system or str(ensure_built(DEFAULT_BUILD_DIR))
+
+
+def cmd_run(args) -> int:
+    from cosim.master import SimulationError, SystemValidationError, read_system, simulate
+    from cosim.paper.cosimulation import trajectory
+    from cosim.tools.manifest import stale_system
+
+    overrides = parse_sets(args.set)
+    path = _system_path(args)
+    try:
+        system = read_system(path)
+        stale = stale_system(path, [c.source for c in system.components.values()])
+        if stale:
+            raise SystemValidationError(stale + ["rebuild with: tvc-cosim build"], str(path))
+        result = simulate(system, args.algorithm, stop_time=args.stop, step_size=args.step, overrides=overrides)
+    except SystemValidationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        if any(problem.startswith("override") for problem in err.problems):
+            print("overrides are given as --set COMPONENT.VARIABLE=VALUE", file=sys.stderr)
+        return 2
+    except SimulationError as err:
+        print(f"error: {err}", file=sys.stderr)
+        if args.out and err.result is not None:
+            err.result.to_csv(args.out)
+            print(f"results up to t = {err.result.t[-1]:.6g} s written to {args.out}", file=sys.stderr)
+        return 1
+    if args.out:
+        result.to_csv(args.out)
+    tr = trajectory(result, system.signals)
+    figures = []
+    if args.plots:
+        from cosim.paper.plots import paper_figures
+        figures = [str(p) for p in paper_figures(tr, args.plots, label=f"co-simulation, {args.algorithm}")]
+    reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
+               "stop_time_s": float(result.t[-1]), "overrides": overrides,
+               "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the macro grid",
+               "engine": "co-simulation (tvc-cosim master on fmpy)"}
+    if args.json:
+        print(json.dumps({"table2": tr.table2(), "table3": tr.table3(), "reading": reading}, indent=2))
+    else:
+        print(f"{system.name}: {args.algorithm}, h = {result.step_size:g} s, {len(result.t) - 1} steps\n")
+        print(format_tables(tr.table2(), tr.table3()))
+        for written in ([args.out] if args.out else []) + figures:
+            print(f"wrote {written}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from cosim.paper.validate import DEFAULT_STEPS, convergence, plot_convergence
+
+    steps = [float(s) for s in args.steps.split(",")] if args.steps else DEFAULT_STEPS
+    report = convergence(_system_path(args), steps, args.algorithm, args.stop)
+    if args.plot:
+        report["plot"] = str(plot_convergence(report, args.plot))
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    names = list(report["max_error"])
+    print(f"max |co-simulation - reference| over {report['stop_time_s']:g} s, {report['algorithm']}")
+    print(f"{'h [ms]':>8s} " + " ".join(f"{n + ' [' + report['units'][n] + ']':>16s}" for n in names))
+    for i, h in enumerate(report["steps_s"]):
+        print(f"{h * 1e3:8.3g} " + " ".join(f"{report['max_error'][n][i]:16.3e}" for n in names))
+    print(f"{'order':>8s} " + " ".join(f"{report['order'][n]:16.2f}" for n in names))
+    if args.plot:
+        print(f"wrote {report['plot']}")
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``build``, ``run`` and ``validate``."""
+    build = subparsers.add_parser("build", help="build the FMUs, the vendor motor and the shipped SSPs")
+    build.add_argument("--out", default=DEFAULT_BUILD_DIR, help=f"output folder (default: {DEFAULT_BUILD_DIR})")
+    build.set_defaults(func=cmd_build)
+
+    run = subparsers.add_parser("run", help="co-simulate a system (default: the paper scenario)")
+    run.add_argument("system", nargs="?",
+                     help=f".ssp archive or .ssd file (default: {DEFAULT_BUILD_DIR}/tvc_paper.ssp, "
+                          "built if missing or stale)")
+    run.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
+    run.add_argument("--step", type=float, help="macro step [s] (default: the system's)")
+    run.add_argument("--algorithm", choices=ALGORITHMS, default="iterative",
+                     help="iterative (default: second order, within 1 %% of the reference at 1 ms), "
+                          "gauss-seidel (about 4x faster, first order) or jacobi (libcosim's sequence)")
+    run.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
+                     help="override a parameter or set an input (repeatable)")
+    run.add_argument("--out", metavar="CSV", help="write every recorded output to CSV")
+    run.add_argument("--plots", metavar="DIR", help="write Figures 5-9 of the run as PNG files to DIR")
+    run.add_argument("--json", action="store_true")
+    run.set_defaults(func=cmd_run)
+
+    val = subparsers.add_parser("validate", help="co-simulation against the monolithic reference, by macro step")
+    val.add_argument("system", nargs="?", help=f"the paper system (default: {DEFAULT_BUILD_DIR}/tvc_paper.ssp)")
+    val.add_argument("--steps", help="comma-separated macro steps [s] (default: 0.01,0.005,0.002,0.001,0.0005)")
+    val.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel")
+    val.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
+    val.add_argument("--plot", metavar="PNG", default="validate.png", help="log-log error plot (default: validate.png)")
+    val.add_argument("--json", action="store_true")
+    val.set_defaults(func=cmd_validate)

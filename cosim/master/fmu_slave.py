@@ -1,0 +1,172 @@
+"""One FMU instance driven through fmpy's ``FMU2Slave``, its log captured: the ``Slave`` of an FMU.
+
+It is called in the order ``cosim.master.slave.Slave`` documents. ``close`` is safe on every exit
+path; after an fmi2Fatal the instance is not called again (FMI 2.0, section 2.1.3). The reader,
+writer and stepper call the FMU's C functions directly (no per-call fmpy wrapper).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+from cosim.master.errors import FMI_STATUS, FmuCallError
+
+WARNING, FATAL = 1, 4
+
+
+def variable_unit(variable) -> str | None:
+    """The unit of an fmpy model variable: its own, else its declared type's (None if neither has one)."""
+    return variable.unit or getattr(getattr(variable, "declaredType", None), "unit", None)
+
+
+class FmuSlave:
+    """An FMU instance; variables are addressed by name, values are floats (Real only).
+
+    ``outputs`` are its Real outputs in model-description order, ``units`` their units ("" for none).
+    """
+
+    def __init__(self, name: str, fmu_path: str | Path, model_description=None):
+        self.name = name
+        self.path = Path(fmu_path)
+        self.md = model_description or read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self.units = {name: variable_unit(self.variables[name]) or "" for name in self.outputs}
+        self.log: list[str] = []
+        self._unzipped = Path(tempfile.mkdtemp(prefix=f"tvc_{name}_"))
+        extract(str(self.path), str(self._unzipped))
+        self._fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self._unzipped),
+                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self._instantiated = False
+        self._pydll = None
+        self._fatal = False
+        self._initialized = False
+        self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
+
+    # -- logging -------------------------------------------------------------------------
+    def _logger(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.log.append(f"[{FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status}] {text}")
+
+    def _call(self, function: str, *args):
+        try:
+            return getattr(self._fmu, function)(*args)
+        except FMICallException as err:
+            self._fatal = self._fatal or err.status >= FATAL
+            raise FmuCallError(err.function, err.status, self.name, self.log) from None
+
+    # -- lifecycle -----------------------------------------------------------------------
+    def instantiate(self, start_time: float, stop_time: float | None) -> None:
+        """fmi2Instantiate (logging on, messages captured in ``log``) and fmi2SetupExperiment."""
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._instantiated = True
+        self._call("setupExperiment", None, start_time, stop_time)
+
+    def set_start_values(self, values: dict) -> None:
+        """Set parameters and start values by name (Real, Integer, Boolean, String)."""
+        for name, value in values.items():
+            v = self.variables[name]
+            setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean",
+                      "String": "setString", "Enumeration": "setInteger"}[v.type]
+            self._call(setter, [v.valueReference], [value])
+
+    def enter_initialization(self) -> None:
+        self._call("enterInitializationMode")
+
+    def exit_initialization(self) -> None:
+        self._call("exitInitializationMode")
+        self._initialized = True
+
+    def close(self) -> None:
+        """fmi2Terminate and fmi2FreeInstance unless the instance is dead; remove the extraction."""
+        try:
+            if self._instantiated and not self._fatal:
+                try:
+                    if self._initialized:
+                        self._fmu.terminate()
+                except FMICallException:
+                    pass
+                self._fmu.freeInstance()
+        finally:
+            self._instantiated = False
+            shutil.rmtree(self._unzipped, ignore_errors=True)
+
+    # -- values --------------------------------------------------------------------------
+    def references(self, names) -> list[int]:
+        return [self.variables[n].valueReference for n in names]
+
+    def _raw(self, function: str):
+        """The FMU's C function itself, for hot loops: no fmpy wrapper (its status is checked by
+        ``_check``), no per-call argument conversion (callers pass ctypes objects), and loaded
+        through ``ctypes.PyDLL`` so that it keeps the GIL a Python FMU would take back."""
+        if self._pydll is None:
+            self._pydll = ctypes.PyDLL(self._fmu.dll._name)
+        raw = getattr(self._pydll, function)
+        raw.restype = ctypes.c_int
+        return raw
+
+    def _check(self, function: str, status: int) -> None:
+        self._fatal = self._fatal or status >= FATAL
+        raise FmuCallError(function, status, self.name, self.log)
+
+    def _vectors(self, names):
+        n = len(names)
+        return ctypes.c_size_t(n), (ctypes.c_uint * n)(*self.references(names)), (ctypes.c_double * n)()
+
+    def make_reader(self, names):
+        """A function returning the Real values of ``names`` as a list (preallocated call)."""
+        n, vr, values = self._vectors(names)
+        get, component, fail = self._raw("fmi2GetReal"), ctypes.c_void_p(self._fmu.component), self._check
+
+        def read() -> list[float]:
+            status = get(component, vr, n, values)
+            if status > WARNING:
+                fail("fmi2GetReal", status)
+            return values[:]
+        return read
+
+    def make_writer(self, names):
+        """A function setting the Real values of ``names`` from a sequence."""
+        n, vr, values = self._vectors(names)
+        set_, component, fail = self._raw("fmi2SetReal"), ctypes.c_void_p(self._fmu.component), self._check
+
+        def write(data) -> None:
+            values[:] = data
+            status = set_(component, vr, n, values)
+            if status > WARNING:
+                fail("fmi2SetReal", status)
+        return write
+
+    def make_stepper(self):
+        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false)."""
+        step, component, fail = self._raw("fmi2DoStep"), ctypes.c_void_p(self._fmu.component), self._check
+        double, false = ctypes.c_double, ctypes.c_int(0)
+
+        def do_step(t: float, h: float) -> None:
+            status = step(component, double(t), double(h), false)
+            if status > WARNING:
+                fail("fmi2DoStep", status)
+        return do_step
+
+    def get_real(self, names) -> list[float]:
+        return self._call("getReal", self.references(names))
+
+    def get_state(self):
+        return self._call("getFMUstate")
+
+    def set_state(self, state) -> None:
+        self._call("setFMUstate", state)
+
+    def free_state(self, state) -> None:
+        self._call("freeFMUstate", state)

@@ -1,0 +1,61 @@
+"""Execution order of the components from their connections and declared feed-through, and
+algebraic-loop detection (FMI 2.0 ``ModelStructure/Outputs``; an output without ``dependencies``
+depends on every input)."""
+
+from __future__ import annotations
+
+from cosim.master.errors import AlgebraicLoopError
+from cosim.master.system import System
+
+
+def execution_order(system: System, descriptions: dict) -> list[str]:
+    """Components ordered so that each one's direct feed-through inputs come from earlier ones.
+
+    ``descriptions`` maps component name to fmpy's ModelDescription. Raises AlgebraicLoopError
+    naming the variables of a feed-through cycle.
+    """
+    feeds = {}   # (component, input) -> outputs of that component that depend on it directly
+    for name, md in descriptions.items():
+        inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+        for output in md.outputs:
+            deps = (inputs if output.dependencies is None
+                    else [d.name for d in output.dependencies if d.causality == "input"])
+            for dep in deps:
+                feeds.setdefault((name, dep), []).append(output.variable.name)
+    graph = {}   # variable-level: (component, output) -> [(component, output)]
+    for c in system.connections:
+        for out in feeds.get((c.end_element, c.end_connector), []):
+            graph.setdefault((c.start_element, c.start_connector), []).append((c.end_element, out))
+    _raise_on_cycle(graph)
+    before = {name: set() for name in system.components}
+    for c in system.connections:
+        if feeds.get((c.end_element, c.end_connector)) and c.start_element != c.end_element:
+            before[c.end_element].add(c.start_element)
+    order, placed = [], set()
+    while len(order) < len(before):
+        ready = [n for n in before if n not in placed and before[n] <= placed]
+        if not ready:   # component-level cycle without a variable-level one: keep SSD order
+            ready = [next(n for n in before if n not in placed)]
+        order.append(ready[0])
+        placed.add(ready[0])
+    return order
+
+
+def _raise_on_cycle(graph: dict) -> None:
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in graph.get(node, []):
+            if state.get(nxt) == "open":
+                cycle = [*stack[stack.index(nxt):], nxt]
+                raise AlgebraicLoopError(["algebraic loop: " + " -> ".join(f"{c}.{v}" for c, v in cycle)])
+            if nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = "done"
+
+    for node in list(graph):
+        if node not in state:
+            visit(node)

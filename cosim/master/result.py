@@ -1,0 +1,31 @@
+"""The recorded outputs of a run, one row per communication point t_k = t0 + k h [s]."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class Result:
+    """Recorded outputs: ``t`` [s] and one array per "component.variable" (in the slaves' units)."""
+
+    t: np.ndarray
+    values: dict[str, np.ndarray]
+    units: dict[str, str] = field(default_factory=dict)
+    algorithm: str = ""
+    step_size: float = 0.0                 # [s]
+    iterations: np.ndarray | None = None   # per step, for the iterative algorithm
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.values[name]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write ``t`` and every recorded variable, units in the header."""
+        names = list(self.values)
+        header = ",".join(["t [s]"] + [f"{n} [{self.units.get(n, '')}]" for n in names])
+        np.savetxt(path, np.column_stack([self.t] + [self.values[n] for n in names]),
+                   delimiter=",", header=header, comments="")
+        return Path(path)

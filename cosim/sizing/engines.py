@@ -1,0 +1,35 @@
+"""The two ways a sizing case is simulated: the monolithic reference, or the FMU co-simulation."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from cosim.master import simulate
+from cosim.paper.cosimulation import trajectory
+from cosim.physics.params import Scenario
+from cosim.reference.monolithic import simulate_reference
+from cosim.reference.trajectory import Trajectory
+from cosim.tools.fmu_build import ensure_fmus
+from cosim.tools.systems import paper_system
+
+ENGINES = ("reference", "cosim")
+FMU_CACHE = Path(tempfile.gettempdir()) / "tvc-cosim-fmus"
+
+
+def fmu_dir(cache: Path = FMU_CACHE) -> Path:
+    """Folder with the three FMUs, built into ``cache`` unless there and current."""
+    ensure_fmus(cache)
+    return Path(cache)
+
+
+def run(scenario: Scenario, engine: str = "reference", fmus: Path | None = None) -> Trajectory:
+    """Simulate ``scenario`` over its burn: the monolithic reference, or the co-simulation
+    (Gauss-Seidel at the shipped system's 1 ms macro step) of the FMUs in ``fmus`` (default: built into
+    FMU_CACHE)."""
+    if engine == "reference":
+        return simulate_reference(scenario)
+    if engine == "cosim":
+        system = paper_system(fmus or fmu_dir(), scenario)
+        return trajectory(simulate(system, "gauss-seidel"), system.signals)
+    raise ValueError(f"unknown engine {engine!r}; choose one of {', '.join(ENGINES)}")

@@ -1,0 +1,293 @@
+"""A parameter study (grid and Monte Carlo): its TOML file, its runs and the scenario of each run.
+
+A study is a TOML file (schema in docs/sizing.md)::
+
+    [study]   name, engine ("reference" | "cosim"), seed, samples, catalog (optional path)
+    [fixed]   parameter = value                      (every run)
+    [grid]    parameter = [value, ...]               (full factorial)
+    [random]  parameter = {dist = "uniform", low =, high =} | {dist = "normal", mean =, std =}
+                        | {dist = "choice", values = [...]}   (``samples`` draws per grid point)
+    [plot]    x = parameter, group = [parameter, ...], metrics = [result column, ...]
+
+Parameter names are those of ``PARAMETERS``; their defaults are the paper scenario's. Each run is
+keyed by ``run_id``, a hash of all its resolved parameters (defaults included) and the engine.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from cosim.catalog.load import CATALOG_PATH, PAPER_MOTOR, load_catalog, read_toml
+from cosim.catalog.scenarios import MISALIGNMENT, disturbance_geometry, paper_scenario
+from cosim.physics.errors import CosimError
+from cosim.physics.params import Scenario
+from cosim.physics.spacecraft import offset_disturbance
+from cosim.sizing.assessment import QUANTITIES
+from cosim.sizing.cases import GAINS, motor_scenario
+from cosim.sizing.engines import ENGINES
+
+_PAPER = Scenario()
+#: The studies shipped with the package (``offset_study.toml``).
+STUDIES_DIR = Path(__file__).with_name("studies")
+OFFSET_KINDS = ("none", "body", "thrust-point", "couple")
+SPACECRAFT_FIELDS = ("m_s", "m_n", "I_s1", "I_s2", "I_n1", "I_n2", "z_s", "z_n", "x_s", "y_s", "F_T")
+
+#: Every study parameter: default value (the paper scenario's) and allowed strings (None: a number).
+PARAMETERS: dict[str, tuple[object, tuple[str, ...] | None]] = {
+    "motor": (PAPER_MOTOR, ()),                 # a catalog name
+    "gear_ratio": (_PAPER.N_g, None),           # [-]
+    "spin_rad_s": (_PAPER.controller.spin, None),  # [rad/s] initial spin and Eq 12's nominal spin
+    "burn_time_s": (_PAPER.T_b, None),          # [s] run length (the thrust is not rescaled)
+    "offset.kind": ("couple", OFFSET_KINDS),    # how the misalignment is applied
+    "offset.magnitude_m": (MISALIGNMENT, None),  # [m] distance of the thrust line from the C.M.
+    "offset.angle_deg": (90.0, None),           # [deg] direction of the offset in body x-y, 0 = +x
+    "controller.gains": ("design", GAINS),      # pole placement for the motor, or the paper's K
+    "controller.disturbance": ("known", ("known", "estimated")),
+    "controller.tau_Rm": (_PAPER.controller.tau_Rm, None),       # [N.m]
+    "controller.gamma": (_PAPER.controller.gamma, None),         # [1/(N.m.s)]
+    "controller.observer_bandwidth": (_PAPER.controller.observer_bandwidth, None),  # [rad/s]
+    **{f"spacecraft.{name}": (None, None) for name in SPACECRAFT_FIELDS},  # None: the paper's value
+}
+SECTIONS = {"study", "fixed", "grid", "random", "plot"}
+STUDY_KEYS = {"name", "engine", "seed", "samples", "catalog"}
+RESULT_COLUMNS = (
+    "run_id", "status", "error", "verdict", "failing", "unchecked", "reasons",
+    *(f"margin_{q}" for q in QUANTITIES), "saturation_s",
+    "rms_tau_em_Nm", "rms_current_A", "copper_loss_W", "electrical_energy_J",
+    "phi_m_deg", "theta_m_deg", "beta_m_deg", "beta_dot_m_deg_s", "beta_ddot_m_rad_s2",
+    "delta_ft_max_deg", "delta_ft_mean_deg", "v_z_m_s",
+    "V_max_V", "omega_em_max_rad_s", "tau_em_max_Nm", "I_em_max_A", "elapsed_s",
+)
+DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("values",)}
+class SweepError(CosimError, ValueError):
+    """A study file or results file is invalid; the message names the file and every problem."""
+
+
+@dataclass
+class Study:
+    """A validated study: its settings and the resolved parameters of every run."""
+
+    name: str
+    engine: str
+    seed: int
+    samples: int
+    catalog: Path
+    fixed: dict
+    grid: dict
+    random: dict
+    plot: dict
+    source: str = ""
+    varied: list[str] = field(default_factory=list)
+
+    def runs(self, engine: str | None = None) -> list[dict]:
+        """Every run's parameters (defaults filled in) with "engine" and "run_id"."""
+        engine = engine or self.engine
+        names, values = list(self.grid), list(self.grid.values())
+        out = []
+        for i, point in enumerate(itertools.product(*values)):
+            for k in range(self.samples):
+                rng = np.random.default_rng([self.seed, i, k])
+                drawn = {name: _draw(spec, rng) for name, spec in sorted(self.random.items())}
+                params = {name: default for name, (default, _) in PARAMETERS.items()}
+                params.update({**self.fixed, **dict(zip(names, point)), **drawn})
+                params["engine"] = engine
+                params["run_id"] = run_id(params)
+                out.append(params)
+        return out
+
+
+def run_id(params: dict) -> str:
+    """Stable 16-hex-digit id of a run: SHA-256 of its parameters (numbers as floats) and engine."""
+    canon = {k: float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+             for k, v in params.items() if k != "run_id"}
+    return hashlib.sha256(json.dumps(canon, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _draw(spec: dict, rng: np.random.Generator):
+    if spec["dist"] == "uniform":
+        return float(rng.uniform(spec["low"], spec["high"]))
+    if spec["dist"] == "normal":
+        return float(rng.normal(spec["mean"], spec["std"]))
+    return spec["values"][int(rng.integers(len(spec["values"])))]
+
+
+def _flatten(table: dict, prefix: str = "", stop=lambda v: False) -> dict:
+    """Nested TOML tables (``offset.kind = ...`` unquoted) to dotted names."""
+    flat = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and not stop(value):
+            flat.update(_flatten(value, name + ".", stop))
+        else:
+            flat[name] = value
+    return flat
+
+
+def _check_value(name: str, value, where: str, catalog: dict) -> list[str]:
+    choices = PARAMETERS[name][1]
+    if choices is None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            return [f"{where}: {name} = {value!r} must be a finite number"]
+        return []
+    if not isinstance(value, str):
+        return [f"{where}: {name} = {value!r} must be a string"]
+    allowed = list(catalog) if name == "motor" else choices
+    if value not in allowed:
+        return [f"{where}: {name} = {value!r} is not one of {', '.join(allowed)}"]
+    return []
+
+
+def _unknown(name: str) -> str:
+    close = difflib.get_close_matches(name, PARAMETERS, n=1)
+    return f"unknown parameter {name!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
+
+
+def parse_study(data: dict, source: str = "<study>") -> Study:
+    """Validate a parsed study TOML; raises SweepError listing every problem with its place."""
+    problems = [f"unknown section [{s}] (known: {', '.join(sorted(SECTIONS))})" for s in data if s not in SECTIONS]
+    head = data.get("study", {})
+    problems += [f"[study]: unknown key {k!r} (known: {', '.join(sorted(STUDY_KEYS))})"
+                 for k in head if k not in STUDY_KEYS]
+    name, engine = head.get("name", Path(source).stem), head.get("engine", "reference")
+    seed, samples = head.get("seed", 0), head.get("samples", 1)
+    if engine not in ENGINES:
+        problems.append(f"[study]: engine = {engine!r} is not one of {', '.join(ENGINES)}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        problems.append(f"[study]: seed = {seed!r} must be an integer >= 0")
+    if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
+        problems.append(f"[study]: samples = {samples!r} must be an integer >= 1")
+    catalog_path = Path(head.get("catalog", CATALOG_PATH))
+    if not catalog_path.is_absolute() and source != "<study>":
+        catalog_path = Path(source).parent / catalog_path
+    catalog = load_catalog(catalog_path)
+    fixed = _flatten(data.get("fixed", {}))
+    grid = _flatten(data.get("grid", {}))
+    random = _flatten(data.get("random", {}), stop=lambda v: "dist" in v)
+    seen: dict[str, str] = {}
+    for section, table in (("fixed", fixed), ("grid", grid), ("random", random)):
+        for pname, value in table.items():
+            where = f"[{section}]"
+            if pname not in PARAMETERS:
+                problems.append(f"{where}: {_unknown(pname)}")
+                continue
+            if pname in seen:
+                problems.append(f"{where}: {pname} is also set in [{seen[pname]}]")
+            seen[pname] = section
+            if section == "fixed":
+                problems += _check_value(pname, value, where, catalog)
+            elif section == "grid":
+                if not isinstance(value, list) or not value:
+                    problems.append(f"{where}: {pname} must be a non-empty list of values")
+                    continue
+                problems += [p for v in value for p in _check_value(pname, v, where, catalog)]
+                if len({json.dumps(v) for v in value}) < len(value):
+                    problems.append(f"{where}: {pname} lists a value twice")
+            else:
+                problems += _check_distribution(pname, value, where, catalog)
+    if samples > 1 and not random:
+        problems.append("[study]: samples > 1 needs a [random] section (the draws would all be equal)")
+    kinds = set(grid.get("offset.kind", [])) | set(random.get("offset.kind", {}).get("values", []))
+    kinds |= {fixed["offset.kind"]} if "offset.kind" in fixed else set()
+    conflict = [p for p in ("spacecraft.x_s", "spacecraft.y_s") if p in seen]
+    if conflict and "body" in (kinds or {PARAMETERS["offset.kind"][0]}):
+        problems.append(f"{', '.join(conflict)} and offset.kind = 'body' both set the body C.M. offset; use one")
+    plot = data.get("plot", {})
+    for key in plot:
+        if key not in ("x", "group", "metrics"):
+            problems.append(f"[plot]: unknown key {key!r} (known: x, group, metrics)")
+    for pname in [plot.get("x")] * ("x" in plot) + list(plot.get("group", [])):
+        if pname not in PARAMETERS:
+            problems.append(f"[plot]: {_unknown(pname)}")
+    for metric in plot.get("metrics", []):
+        if metric not in RESULT_COLUMNS:
+            problems.append(f"[plot]: unknown metric {metric!r} (a result column: "
+                            f"{', '.join(c for c in RESULT_COLUMNS if c not in ('run_id', 'status', 'error'))})")
+    if plot and not {"x", "metrics"} <= set(plot):
+        problems.append("[plot]: needs x and metrics")
+    if problems:
+        raise SweepError(f"{source}: " + "; ".join(problems))
+    study = Study(name, engine, seed, samples, catalog_path, fixed, grid, random, plot, source,
+                  varied=list(grid) + sorted(random))
+    ids = [r["run_id"] for r in study.runs()]
+    if len(set(ids)) < len(ids):
+        raise SweepError(f"{source}: two runs have the same parameters")
+    return study
+
+
+def _check_distribution(name: str, spec, where: str, catalog: dict) -> list[str]:
+    if not isinstance(spec, dict) or spec.get("dist") not in DISTRIBUTIONS:
+        return [f"{where}: {name} must be {{dist = {' | '.join(map(repr, DISTRIBUTIONS))}, ...}}, got {spec!r}"]
+    keys = DISTRIBUTIONS[spec["dist"]]
+    problems = [f"{where}: {name}: {spec['dist']} needs {k}" for k in keys if k not in spec]
+    problems += [f"{where}: {name}: unknown key {k!r} for {spec['dist']}" for k in spec if k not in (*keys, "dist")]
+    if problems:
+        return problems
+    if spec["dist"] == "choice":
+        if not isinstance(spec["values"], list) or not spec["values"]:
+            return [f"{where}: {name}: values must be a non-empty list"]
+        return [p for v in spec["values"] for p in _check_value(name, v, where, catalog)]
+    if PARAMETERS[name][1] is not None:
+        return [f"{where}: {name} takes strings; use dist = 'choice'"]
+    problems = [p for k in keys for p in _check_value(name, spec[k], f"{where} {k} of", catalog)]
+    if not problems and spec["dist"] == "uniform" and not spec["low"] < spec["high"]:
+        problems.append(f"{where}: {name}: low = {spec['low']} must be < high = {spec['high']}")
+    if not problems and spec["dist"] == "normal" and not spec["std"] > 0:
+        problems.append(f"{where}: {name}: std = {spec['std']} must be > 0")
+    return problems
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study TOML file, or a shipped study by name (e.g. ``offset_study``)."""
+    shipped = STUDIES_DIR / f"{path}.toml"
+    if not Path(path).exists() and shipped.is_file():
+        path = shipped
+    data = read_toml(path, "study file", SweepError)
+    return parse_study(data, str(path))
+
+
+# ------------------------------------------------------------------------------------- one run
+
+def scenario_for(params: dict, catalog_path: str | Path = CATALOG_PATH):
+    """The Scenario of one run: the paper scenario with ``params`` applied.
+
+    The offset is applied as real geometry at ``offset.angle_deg`` in body x-y (0 = +x): "body"
+    shifts the body C.M. (x_s, y_s) so that the thrust line misses the system C.M. by
+    ``offset.magnitude_m``; "thrust-point" moves the thrust point on the nozzle by that much;
+    "couple" applies the torque Eq 9 gives for that body offset as a pure couple; "none" nothing.
+    Eq 12 is given the configured disturbance (``offset_disturbance``), as in ``paper_scenario``.
+    """
+    motor = load_catalog(catalog_path).get(params["motor"])
+    if motor is None:
+        raise ValueError(f"motor = {params['motor']!r}: not in the catalog {catalog_path}")
+    base = paper_scenario("couple-x")
+    sc = replace(base.spacecraft, tau_couple_B=(0.0, 0.0, 0.0),
+                 **{f: float(params[f"spacecraft.{f}"]) for f in SPACECRAFT_FIELDS
+                    if params.get(f"spacecraft.{f}") is not None})
+    kind, angle = params["offset.kind"], math.radians(params["offset.angle_deg"])
+    scale = params["offset.magnitude_m"] / MISALIGNMENT
+    cos_a, sin_a = math.cos(angle), math.sin(angle)
+    if kind in ("body", "couple"):
+        x_s = disturbance_geometry("offset-x", sc).x_s * scale          # MISALIGNMENT m_total / m_s
+        body = replace(sc, x_s=x_s * cos_a, y_s=x_s * sin_a)
+        sc = body if kind == "body" else replace(sc, tau_couple_B=(*offset_disturbance(body), 0.0))
+    elif kind == "thrust-point":
+        d = disturbance_geometry("thrust-offset-x", sc).rho_nT[0] * scale
+        sc = replace(sc, rho_nT=(d * cos_a, d * sin_a, 0.0))
+    spin = float(params["spin_rad_s"])
+    ctrl = replace(base.controller, spin=spin, tau_d=offset_disturbance(sc),
+                   disturbance=params["controller.disturbance"], tau_Rm=float(params["controller.tau_Rm"]),
+                   gamma=float(params["controller.gamma"]),
+                   observer_bandwidth=float(params["controller.observer_bandwidth"]))
+    scenario = replace(base, spacecraft=sc, controller=ctrl, T_b=float(params["burn_time_s"]),
+                       initial=replace(base.initial, omega_BN_B=(0.0, 0.0, spin)))
+    return motor_scenario(scenario, motor, float(params["gear_ratio"]), params["controller.gains"])
+
+
