@@ -22,11 +22,12 @@ from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Re
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import ScalarVariable
 
+from cosim.catalog.load import CATALOG_PATH
 from cosim.fmi.units import UnitReal, si_exponents
 
-#: The stamp file ``cosim.tools.fmu_build`` writes into the staged ``cosim/`` package: JSON with
-#: ``package_hash`` (sha256 of the shipped packages) and ``build_hashes`` (FMU script module ->
-#: sha256 of the shipped packages and that script, everything that defines the FMU).
+#: The stamp file ``cosim.tools.fmu_build`` writes into an FMU's staged package: JSON with the
+#: ``build_hash`` (sha256 of everything that defines the FMU), the ``script`` it was built from
+#: and the hash of every input file (``inputs``).
 STAMP_FILE = "BUILD_STAMP.json"
 #: Hash of a slave (or package) that does not run from a built FMU.
 UNSTAMPED = "unstamped"
@@ -36,21 +37,21 @@ UNSTAMPED = "unstamped"
 _NOT_STATE = frozenset({
     "vars", "log_queue", "instance_name", "resources", "visible", "guid", "author",
     "license", "version", "copyright", "modelName", "description", "default_experiment",
-    "build_hash", "_package_hash", "_depends_on", "_initial_depends_on",
+    "build_hash", "package_dir", "_depends_on", "_initial_depends_on",
 })
 
 
-def read_stamp(package: Path) -> dict[str, Any]:
-    """The build stamp of the staged ``cosim`` folder ``package``; empty if it has none."""
+#: The top-level package this code runs as: ``cosim`` on the host; inside a built FMU a name of
+#: its own (``fmu_build`` renames the staged copy), so that no two FMUs share a module.
+PACKAGE = __name__.split(".")[0]
+
+
+def read_stamp(package_dir: Path) -> dict[str, Any]:
+    """The build stamp in the staged package folder ``package_dir``; empty if it has none."""
     try:
-        return json.loads((package / STAMP_FILE).read_text(encoding="utf-8"))
+        return json.loads((package_dir / STAMP_FILE).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return {}
-
-
-def running_package_hash() -> str:
-    """``package_hash`` of the ``cosim`` this module was imported from (the code that runs)."""
-    return read_stamp(Path(__file__).resolve().parents[1]).get("package_hash", UNSTAMPED)
 
 
 class TvcSlave(Fmi2Slave):
@@ -60,6 +61,10 @@ class TvcSlave(Fmi2Slave):
     (every output declares ``depends_on``, its direct feed-through inputs)
     and implement :meth:`advance` and :meth:`update_outputs`; optionally
     :meth:`validate_parameters` and :meth:`initialize_state`.
+
+    Data files are read from ``package_dir``, this instance's own copy of the shipped packages in
+    its resources folder (the host deletes an extraction when it is done with it, so paths found
+    at module import may point into the folder of an earlier instance).
 
     Every attribute in the instance ``__dict__`` except pythonfmu plumbing is
     FMU state: it is deep-copied by fmi2GetFMUstate, restored by
@@ -74,14 +79,19 @@ class TvcSlave(Fmi2Slave):
         self._initial_depends_on: dict[str, tuple[str, ...]] = {}
         self._initialized = False
         self._outputs_stale = True
-        stamp = {} if self.resources is None else read_stamp(Path(self.resources) / "cosim")
-        self._package_hash = stamp.get("package_hash", UNSTAMPED)
-        self.build_hash = stamp.get("build_hashes", {}).get(type(self).__module__, UNSTAMPED)
+        own = None if self.resources is None else Path(self.resources) / PACKAGE
+        self.package_dir: Path = own if own is not None and own.is_dir() else Path(__file__).resolve().parents[1]
+        self.build_hash = read_stamp(self.package_dir).get("build_hash", UNSTAMPED)
         self.register_variable(String(
             "build_hash", causality=Fmi2Causality.local, variability=Fmi2Variability.constant,
             initial=Fmi2Initial.exact,
             description="sha256 of everything this FMU was built from: the shipped cosim packages "
                         "and its wrapper script"))
+
+    @property
+    def catalog_path(self) -> Path:
+        """The motor catalog of this instance's own copy of the shipped packages."""
+        return self.package_dir / "catalog" / CATALOG_PATH.name
 
     # ------------------------------------------------------------------ variables
     def register_variable(self, var: ScalarVariable, nested: bool = True, *,
@@ -273,11 +283,6 @@ class TvcSlave(Fmi2Slave):
             for problem in problems:
                 self.log(problem, Fmi2Status.error)
             raise ValueError("; ".join(problems))
-        running = running_package_hash()
-        if running != self._package_hash:
-            self.log(f"built with the cosim packages of hash {self._package_hash}, but the cosim "
-                     f"running is {Path(__file__).resolve().parents[1]} with hash {running}: the "
-                     f"process imported another 'cosim' before this FMU", Fmi2Status.warning)
         self.initialize_state()
         self._initialized = True
         self._outputs_stale = True

@@ -1,32 +1,29 @@
 """Build the tvc-cosim FMUs with pythonfmu, the C vendor motor and the shipped systems.
 
-Not shipped inside the FMUs. All FMUs of one build share one staged copy of the shipped
-packages (``sources.SHIPPED_PACKAGES``) and its ``BUILD_STAMP.json``; ``build_all`` also writes
-the build manifest (``manifest.py``), which ``ensure_built`` checks.
+Not shipped inside the FMUs. Each FMU carries its own copy of the shipped packages
+(``sources.SHIPPED_PACKAGES``) under a name of its own, with its ``BUILD_STAMP.json``;
+``build_all`` also writes the build manifest (``manifest.py``), which ``ensure_built`` checks.
 """
 
 from __future__ import annotations
 
+import ast
+import html
 import json
+import platform
+import re
 import shutil
 import sys
 import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
+import numpy
+import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
-from cosim.tools.manifest import (
-    MANIFEST_FILE,
-    combined_hash,
-    file_hashes,
-    fmu_inputs,
-    shipped_inputs,
-    stale_build,
-    stale_fmus,
-    write_manifest,
-)
+from cosim.tools.manifest import MANIFEST_FILE, combined_hash, fmu_inputs, stale_build, stale_fmus, write_manifest
 from cosim.tools.sources import FMU_SCRIPTS, SHIPPED_PACKAGES, BuildError, Sources
 from cosim.tools.systems import write_paper_ssp, write_vendor_ssp
 from cosim.tools.vendor_build import build_vendor_motor
@@ -35,37 +32,80 @@ from cosim.tools.vendor_build import build_vendor_motor
 PAPER_SYSTEM = "tvc_paper.ssp"
 
 
-def stage_package(dest: Path, scripts: Mapping[str, Path], sources: Sources) -> Path:
-    """Copy the shipped packages to ``dest/cosim`` and stamp them for the FMUs of ``scripts``.
+#: An import of the project's top-level package (the start of the line; rewritten when staging).
+_PROJECT_IMPORT = re.compile(r"^(\s*)(from|import)\s+cosim(?=[.\s]|$)", re.MULTILINE)
 
-    The stamp (``BUILD_STAMP.json``) holds the hash of the shipped set, each script module's build
-    hash (shipped set and script) and every input file's hash.
+
+def own_names(script: Path, sources: Sources) -> tuple[str, str, str]:
+    """(build hash, package name, script module name) of the FMU built from ``script``.
+
+    The names carry the build hash, so no two FMUs of different code share a module in one
+    interpreter, and none shares one with the host's ``cosim``.
     """
-    package = Path(dest) / "cosim"
+    build_hash = combined_hash(fmu_inputs(sources, script))
+    return build_hash, f"cosim_{build_hash[:12]}", f"{script.stem}_{build_hash[:12]}"
+
+
+def rename_project_imports(source: str, package: str) -> str:
+    """Python ``source`` with its imports of ``cosim`` made imports of ``package``."""
+    return _PROJECT_IMPORT.sub(rf"\1\2 {package}", source)
+
+
+def stage_fmu(stage: Path, script: Path, sources: Sources) -> tuple[Path, Path]:
+    """Stage the FMU of ``script`` in ``stage`` under names of its own (``own_names``): the shipped
+    packages as one package, the script beside it, their imports renamed, and the build stamp
+    (``BUILD_STAMP.json``: build hash, script, input hashes) in the package.
+
+    Returns the staged script and package folder.
+    """
+    build_hash, package_name, module = own_names(script, sources)
+    package = Path(stage) / package_name
     package.mkdir(parents=True)
     shutil.copy2(sources.package_dir / "__init__.py", package / "__init__.py")
     for name in SHIPPED_PACKAGES:
         shutil.copytree(sources.package_dir / name, package / name,
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    inputs = {**shipped_inputs(sources), **file_hashes(sources, scripts.values())}
-    stamp = {"package_hash": combined_hash(shipped_inputs(sources)),
-             "build_hashes": {script.stem: combined_hash(fmu_inputs(sources, script)) for script in scripts.values()},
-             "inputs": inputs}
+    for path in package.rglob("*.py"):
+        path.write_text(rename_project_imports(path.read_text(encoding="utf-8"), package_name), encoding="utf-8")
+    staged_script = Path(stage) / f"{module}.py"
+    staged_script.write_text(rename_project_imports(script.read_text(encoding="utf-8"), package_name),
+                             encoding="utf-8")
+    stamp = {"build_hash": build_hash, "script": sources.label(script), "inputs": fmu_inputs(sources, script)}
     (package / STAMP_FILE).write_text(json.dumps(stamp, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    return package
+    return staged_script, package
+
+
+def write_documentation(folder: Path, script: Path, build_hash: str) -> Path:
+    """``folder/index.html``: what the FMU of ``script`` is and what it needs from its host."""
+    summary = ast.get_docstring(ast.parse(script.read_text(encoding="utf-8"))) or script.stem
+    python = ".".join(platform.python_version_tuple()[:2])
+    rows = [("Python", f"CPython {python} (built with {platform.python_version()})"),
+            ("packages", f"numpy (built with {numpy.__version__}); the FMU carries its own copy of pythonfmu "
+                         f"{pythonfmu.__version__} and of the tvc-cosim code it runs"),
+            ("Python hosts", "fmpy, libcosimpy and other Python processes run it in their own interpreter, "
+                             "which must import numpy"),
+            ("needsExecutionTool", "false: the code runs inside the host process, in an embedded interpreter; "
+                                   "the interpreter is a runtime dependency like a shared library"),
+            ("build hash", build_hash)]
+    table = "\n".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
+    folder.mkdir(parents=True, exist_ok=True)
+    page = folder / "index.html"
+    page.write_text(f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(script.stem)}</title>"
+                    f"</head><body>\n<h1>{html.escape(script.stem)}</h1>\n<pre>{html.escape(summary)}</pre>\n"
+                    f"<h2>Host requirements</h2>\n<table>\n{table}\n</table>\n</body></html>\n", encoding="utf-8")
+    return page
 
 
 def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = None,
                sources: Sources | None = None) -> dict[str, Path]:
-    """Build one FMU per script from a single staged, stamped copy of the shipped packages.
+    """Build one FMU per pythonfmu script, each with its own renamed copy of the shipped packages.
 
     Parameters
     ----------
     out_dir : path
         Directory that receives ``<name>.fmu`` (created if missing).
     scripts : mapping of str to path, optional
-        FMU name -> pythonfmu script; default the three FMUs of ``sources``. Script file names must
-        be unique: pythonfmu imports each one as a top-level module named after it.
+        FMU name -> pythonfmu script; default the three FMUs of ``sources``.
     sources : Sources, optional
         Where the shipped packages and the FMU sources are (default: this installation's).
 
@@ -78,27 +118,28 @@ def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = N
     out_dir = Path(out_dir)
     paths = {name: Path(script) for name, script in scripts.items()} if scripts else \
         {name: sources.script(name) for name in FMU_SCRIPTS}
-    stems = [path.stem for path in paths.values()]
-    clashes = {stem for stem in stems if stems.count(stem) > 1} | ({"cosim", "pythonfmu"} & set(stems))
-    if clashes:
-        raise BuildError(f"FMU script module names must be unique and not shadow packages: {sorted(clashes)}")
     missing = [str(path) for path in paths.values() if not path.is_file()]
     if missing:
         raise BuildError(f"FMU scripts not found: {', '.join(missing)}")
     out_dir.mkdir(parents=True, exist_ok=True)
     built = {}
     saved_path = list(sys.path)
-    with tempfile.TemporaryDirectory(prefix="tvc_stage_") as stage:
-        package = stage_package(Path(stage), paths, sources)
-        try:
-            for name, script in paths.items():
-                # pythonfmu imports the script by module name; drop a cached (possibly stale) copy
-                sys.modules.pop(script.stem, None)
-                built[name] = Path(FmuBuilder.build_FMU(
-                    script, dest=out_dir / f"{name}.fmu", project_files=[package]))
-                sys.modules.pop(script.stem, None)
-        finally:
-            sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path
+    try:
+        for name, script in paths.items():
+            with tempfile.TemporaryDirectory(prefix=f"tvc_stage_{name}_") as stage:
+                staged_script, package = stage_fmu(Path(stage), script, sources)
+                documentation = write_documentation(Path(stage) / "documentation", script,
+                                                    combined_hash(fmu_inputs(sources, script))).parent
+                try:
+                    built[name] = Path(FmuBuilder.build_FMU(staged_script, dest=out_dir / f"{name}.fmu",
+                                                            project_files=[package],
+                                                            documentation_folder=documentation))
+                finally:    # pythonfmu imported the staged code to describe it: forget it again
+                    for module in [m for m in sys.modules if m == staged_script.stem
+                                   or m.split(".")[0] == package.name]:
+                        del sys.modules[module]
+    finally:
+        sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path
     return built
 
 

@@ -8,8 +8,8 @@ What defines each artifact:
   (``cosim/tools/systems.py`` and the ``cosim/master`` package, the SSD writer).
 
 ``build_all`` writes ``manifest.json`` (artifact -> file -> sha256) beside what it built, and each
-pythonfmu FMU carries the hashes of its own inputs in ``resources/cosim/BUILD_STAMP.json``, so a
-single FMU (inside an SSP, say) is checked without the manifest. A check lists every file that
+pythonfmu FMU carries the hashes of its own inputs in ``resources/<its package>/BUILD_STAMP.json``,
+so a single FMU (inside an SSP, say) is checked without the manifest. A check lists every file that
 changed, appeared or disappeared since the build.
 """
 
@@ -138,30 +138,27 @@ def stale_system(system_path: str | Path, fmu_paths: Iterable[str | Path],
 def stale_fmus(fmu_paths: Iterable[str | Path], sources: Sources | None = None) -> list[str]:
     """Every reason the FMUs are not those the sources now build; empty if current.
 
-    Our pythonfmu FMUs are checked by the input hashes they carry, the C vendor motor by the
-    sources inside it; FMUs of other origin are not checked. Our FMUs from different builds are a
-    problem too: in one process they would all run the ``cosim`` of the first one loaded.
+    Our pythonfmu FMUs are checked by the input hashes their build stamp carries, the C vendor
+    motor by the sources inside it; FMUs of other origin are not checked.
     """
     sources = sources or Sources()
-    scripts = {Path(script).stem: name for name, script in FMU_SCRIPTS.items()}
-    problems, package_hashes = [], {}
+    scripts = {sources.label(sources.script(name)): name for name in FMU_SCRIPTS}
+    problems = []
     for path in map(Path, fmu_paths):
         try:
             with zipfile.ZipFile(path) as archive:
-                files = {info.filename: info for info in archive.infolist()}
-                if f"resources/cosim/{STAMP_FILE}" in files and "resources/slavemodule.txt" in files:
-                    module = archive.read("resources/slavemodule.txt").decode().strip()
-                    stamp = json.loads(archive.read(f"resources/cosim/{STAMP_FILE}"))
-                    package_hashes[path] = stamp.get("package_hash")
-                    if module not in scripts:
+                names = archive.namelist()
+                stamps = [n for n in names if n.startswith("resources/") and n.endswith(f"/{STAMP_FILE}")
+                          and n.count("/") == 2]
+                if stamps:
+                    stamp = json.loads(archive.read(stamps[0]))
+                    if stamp.get("script") not in scripts:
                         continue
-                    script = sources.script(scripts[module])
-                    built = {label: h for label, h in stamp.get("inputs", {}).items()
-                             if label.startswith("cosim/") or label == sources.label(script)}
-                    current = fmu_inputs(sources, script)
+                    built = stamp["inputs"]
+                    current = fmu_inputs(sources, sources.script(scripts[stamp["script"]]))
                 elif _is_our_vendor_motor(archive, sources):
                     built = {sources.label(sources.vendor_dir / name): content_hash(archive.read(name), name)
-                             for name in files if name == "modelDescription.xml" or name.startswith("sources/")}
+                             for name in names if name == "modelDescription.xml" or name.startswith("sources/")}
                     current = vendor_inputs(sources)
                 else:
                     continue
@@ -171,9 +168,6 @@ def stale_fmus(fmu_paths: Iterable[str | Path], sources: Sources | None = None) 
         what = changes(built, current)
         if what:
             problems.append(f"{path}: stale, since it was built " + ", ".join(what))
-    if len(set(package_hashes.values())) > 1:
-        problems.append("FMUs from different builds: " + ", ".join(
-            f"{path.name} = {str(h)[:12]}" for path, h in package_hashes.items()))
     return problems
 
 

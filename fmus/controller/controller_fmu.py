@@ -51,7 +51,7 @@ class Controller(TvcSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        defaults = controller_parameters(paper_scenario())
+        defaults = controller_parameters(paper_scenario(catalog=self.catalog_path))
         self.register_real_parameters([*((p.name, p.unit, defaults[p.name], p.description)
                                          for p in CONTROLLER_FMU), _SAMPLE_PERIOD])
         self._ctrl = controller_from(defaults)

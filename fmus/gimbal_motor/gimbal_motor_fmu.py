@@ -25,12 +25,13 @@ _INPUTS = (
     ("beta_dot", "rad/s", "gimbal rate"),
     ("beta", "rad", "gimbal angle; unused by this rigid model, present for models with compliance"),
 )
+# name, unit, description, direct feed-through inputs
 _OUTPUTS = (
-    ("M_ox", "N.m", "torque on the gimbal axis after the gearbox, N_g tau_em (Eq 5)"),
-    ("current", "A", "armature current tau_m / k_t, k_t = tau_stall / I_stall"),
-    ("omega_em", "rad/s", "motor speed N_g beta_dot (Eq 5)"),
-    ("tau_em", "N.m", "motor torque into the gearbox (Eq 3 without the J_em term)"),
-    ("V", "V", "applied voltage, the command limited to +-V_max"),
+    ("M_ox", "N.m", "torque on the gimbal axis after the gearbox, N_g tau_em (Eq 5)", ("V_cmd", "beta_dot")),
+    ("current", "A", "armature current tau_m / k_t, k_t = tau_stall / I_stall", ("V_cmd", "beta_dot")),
+    ("omega_em", "rad/s", "motor speed N_g beta_dot (Eq 5)", ("beta_dot",)),
+    ("tau_em", "N.m", "motor torque into the gearbox (Eq 3 without the J_em term)", ("V_cmd", "beta_dot")),
+    ("V", "V", "applied voltage, the command limited to +-V_max", ("V_cmd",)),
 )
 
 
@@ -43,7 +44,7 @@ class GimbalMotor(TvcSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        defaults = motor_parameters(paper_scenario())
+        defaults = motor_parameters(paper_scenario(catalog=self.catalog_path))
         self.register_real_parameters((p.name, p.unit, defaults[p.name], p.description)
                                       for p in GIMBAL_MOTOR_FMU)
         self._motor = motor_from(defaults)
@@ -58,13 +59,13 @@ class GimbalMotor(TvcSlave):
             variability=Fmi2Variability.fixed,
             description="rotor inertia on the gimbal axis J_rotor N_g^2: bind the spacecraft's J_drive"))
         self.register_real_inputs(_INPUTS)
-        self.register_real_outputs((*row, ("V_cmd", "beta_dot")) for row in _OUTPUTS)
+        self.register_real_outputs(_OUTPUTS)
 
     def validate_parameters(self):
         """N_g > 0; a known motor_name, or V_max, tau_stall, I_stall, omega_max > 0, J_rotor, c_f >= 0."""
         problems = self.require_positive("N_g")
         if self.motor_name:
-            catalog = load_catalog()
+            catalog = load_catalog(self.catalog_path)
             if self.motor_name not in catalog:
                 problems.append(f"parameter 'motor_name' = {self.motor_name!r}: unknown motor; "
                                 f"known: {', '.join(catalog)}")
@@ -74,7 +75,7 @@ class GimbalMotor(TvcSlave):
 
     def initialize_state(self):
         if self.motor_name:
-            self._motor = load_catalog()[self.motor_name]
+            self._motor = load_catalog(self.catalog_path)[self.motor_name]
             missing = {p.field: p.absent for p in MOTOR if getattr(self._motor, p.field) is None}
             if missing:
                 note = ", so the current output is NaN" if "I_stall" in missing else ""

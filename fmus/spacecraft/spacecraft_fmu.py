@@ -56,7 +56,7 @@ class Spacecraft(TvcSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        defaults = spacecraft_parameters(paper_scenario())
+        defaults = spacecraft_parameters(paper_scenario(catalog=self.catalog_path))
         self.register_real_parameters([*((p.name, p.unit, defaults[p.name], p.description)
                                          for p in SPACECRAFT_FMU), _MAX_SUBSTEP])
         self._burn, initial = spacecraft_from(defaults)

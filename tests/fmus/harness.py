@@ -3,12 +3,15 @@
 ``HARNESS`` is Python source prepended to the code of an isolated run (a process that never
 imported the project's ``cosim``). It defines:
 
+- ``ALL_MESSAGES``: what every instance logged, failed instantiations included;
 - ``open_fmu(path, name, params)`` -> ``Handle``: instantiate with logging on, set up at t = 0,
   enter initialization mode and set the parameters (Real or String); the caller exits it;
 - ``Handle.get(names)`` / ``Handle.set(values)``: read / write Reals by name;
 - ``Handle.run(steps, names)``: for each ``[t, h, inputs]`` set the inputs, doStep(t, h) and
   read ``names``; returns one row per step;
-- ``running_cosim()``: the path of the ``cosim`` package that runs in this process.
+- ``running_cosim()``: the ``__init__.py`` of the one project package that runs in this process
+  (an FMU's own ``cosim_<hash>``), or the sorted names if there are several or none;
+- ``slave_module(prefix)``: the imported FMU script module whose name starts with ``prefix``.
 """
 
 HARNESS = r'''
@@ -21,6 +24,7 @@ from fmpy.logging import addLoggerProxy
 
 _KEEP = []
 _UNZIPPED = {}
+ALL_MESSAGES = []      # [status, category, message] of every instance, failed instantiations included
 
 
 class Handle:
@@ -52,6 +56,7 @@ def open_fmu(path, name="fmu", params=None):
     messages = []
     def logger(env, instance, status, category, message):
         messages.append([int(status), (category or b"").decode(), message.decode()])
+        ALL_MESSAGES.append(messages[-1])
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(logger)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -72,5 +77,10 @@ def open_fmu(path, name="fmu", params=None):
 
 
 def running_cosim():
-    return sys.modules["cosim"].__file__
+    names = sorted(n for n in sys.modules if "." not in n and (n == "cosim" or n.startswith("cosim_")))
+    return sys.modules[names[0]].__file__ if len(names) == 1 else str(names)
+
+
+def slave_module(prefix):
+    return next(module for name, module in sys.modules.items() if name.startswith(prefix + "_"))
 '''

@@ -6,6 +6,7 @@ checks that execute the FMU therefore run through ``cosim.tools.fmu_build.run_is
 in a fresh interpreter that never imported the project.
 """
 
+import json
 import math
 import subprocess
 import sys
@@ -23,8 +24,8 @@ from cosim.fmi.units import UnitReal, si_exponents
 from cosim.physics.integrators import rk4_substeps
 from cosim.tools.fmu_build import build_fmus
 from cosim.tools.isolated import run_isolated
-from cosim.tools.manifest import combined_hash, content_hash
-from cosim.tools.sources import BuildError
+from cosim.tools.manifest import combined_hash, fmu_inputs
+from cosim.tools.sources import Sources
 from tests import REPO
 from tests.fmus.harness import HARNESS
 
@@ -80,15 +81,25 @@ def test_units_capabilities_and_stamp(toy_fmu, model_description):
     declared = {unit.get("name"): unit.find("BaseUnit").attrib for unit in md.iter("Unit")}
     assert set(declared) == {real.get("unit") for real in reals}
     assert declared["N.s/m"] == {"kg": "1", "s": "-1"}
-    # the stamp is the hash of the cosim copy and the script shipped in the very same archive
+    # the stamp is the hash of everything the FMU was built from; the archive ships exactly that
+    # code, under the FMU's own package name (imports renamed, nothing else changed)
     stamp = next(sv for sv in md.iter("ScalarVariable") if sv.get("name") == "build_hash")
     assert (stamp.get("causality"), stamp.get("variability")) == ("local", "constant")
+    sources = Sources()
+    inputs = fmu_inputs(sources, TOY)
+    assert stamp.find("String").get("start") == combined_hash(inputs)
+    package = f"cosim_{combined_hash(inputs)[:12]}"
     with zipfile.ZipFile(toy_fmu) as archive:
-        shipped = {name.removeprefix("resources/"): content_hash(archive.read(name), name)
-                   for name in archive.namelist()
-                   if name.startswith("resources/cosim/") and not name.endswith(STAMP_FILE)}
-        shipped["toy_fmu.py"] = content_hash(archive.read("resources/toy_fmu.py"), "toy_fmu.py")
-    assert stamp.find("String").get("start") == combined_hash(shipped)
+        assert json.loads(archive.read(f"resources/{package}/{STAMP_FILE}"))["inputs"] == inputs
+        shipped = {name.removeprefix(f"resources/{package}/"): archive.read(name).decode()
+                   for name in archive.namelist() if name.startswith(f"resources/{package}/")
+                   and not name.endswith(STAMP_FILE)}
+        script = archive.read(f"resources/toy_fmu_{package[6:]}.py").decode()
+    assert sorted(shipped) == sorted(path.relative_to(sources.package_dir).as_posix()
+                                     for path in sources.shipped_files())
+    for rel, text in shipped.items():
+        assert text == (sources.package_dir / rel).read_text().replace("from cosim.", f"from {package}."), rel
+    assert script == TOY.read_text().replace("from cosim.", f"from {package}.")
 
 
 def test_model_structure(model_description):
@@ -164,21 +175,24 @@ emit({"error": error, "messages": f.messages})  # no further FMI calls after fmi
     assert len(errors) == 1 and "'mass'" in errors[0] and f"= {shown} kg" in errors[0]
 
 
-def test_host_cosim_shadows_the_fmu_copy(toy_fmu):
-    """Evidence: a process that imported cosim first runs the FMU on that copy (and is warned)."""
+def test_the_host_cosim_does_not_shadow_the_fmu_copy(toy_fmu):
+    """A process that imported the project's cosim first still runs the FMU on the FMU's own copy."""
     result = run_isolated(f"sys.path.insert(0, {str(REPO)!r})\nimport cosim.fmi.slave\n" + TOY_HARNESS + r'''
 f = open_fmu(PAYLOAD["fmu"], "toy")
 f.fmu.exitInitializationMode()
-emit({"messages": f.messages, "cosim": running_cosim()})
+slave = sys.modules[slave_module("toy_fmu").Toy.__mro__[1].__module__]
+emit({"messages": f.messages, "host": sys.modules["cosim"].__file__, "slave": slave.__file__,
+      "unzip": str(f.fmu.unzipDirectory)})
 ''', {"fmu": str(toy_fmu)})
-    assert Path(result["cosim"]) == REPO / "cosim" / "__init__.py"
-    warnings = [text for status, _, text in result["messages"] if status == 1]
-    assert len(warnings) == 1 and "another 'cosim'" in warnings[0]
+    assert Path(result["host"]) == REPO / "cosim" / "__init__.py"
+    slave = Path(result["slave"])
+    assert slave.is_relative_to(Path(result["unzip"]) / "resources") and slave.parts[-3].startswith("cosim_")
+    assert result["messages"] == []
 
 
 def test_libcosim_serial_stepping(toy_fmu):
     n_steps = 25
-    result = run_isolated(r'''
+    result = run_isolated(HARNESS + r'''
 import os, sys, threading
 os.sched_setaffinity(0, {0})      # one CPU before libcosimc loads: no parallel worker pool
 from libcosimpy.CosimExecution import CosimExecution
@@ -193,7 +207,7 @@ execution.add_observer(observer)
 vr = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
 execution.real_initial_value(index, vr["mass"], 3.0)
 execution.real_initial_value(index, vr["force"], 1.0)
-toy = sys.modules["toy_fmu"].Toy                                # the FMU's class lives in this interpreter
+toy = slave_module("toy_fmu").Toy                              # the FMU's class lives in this interpreter
 threads, advance = set(), toy.advance
 def traced(self, t, h):
     threads.add(threading.get_native_id())
@@ -204,7 +218,7 @@ emit({"ok": ok, "time": execution.status().current_time, "threads": len(threads)
       "main": threading.get_native_id() in threads,
       "out": observer.last_real_values(index, [vr["position"], vr["accel_demand"]]),
       "hash": [s.decode() for s in observer.last_string_values(index, [vr["build_hash"]])],
-      "cosim": sys.modules["cosim"].__file__})
+      "cosim": running_cosim()})
 ''', {"fmu": str(toy_fmu), "n": n_steps})
     assert result["ok"] and result["time"] == n_steps * 1_000_000
     assert result["threads"] == 1 and not result["main"]   # one libcosim thread, not Python's main thread
@@ -255,8 +269,3 @@ def test_registration_rules():
     assert si_exponents("kg.m2/s2") == {"kg": 1, "m": 2, "s": -2}
     with pytest.raises(ValueError):
         si_exponents("furlong")
-
-
-def test_build_rejects_clashing_module_names(tmp_path):
-    with pytest.raises(BuildError, match="unique"):
-        build_fmus(tmp_path, {"a": "fmus/a/x_fmu.py", "b": "fmus/b/x_fmu.py"})

@@ -9,6 +9,8 @@ on the thread that calls ``step``: the test checks that every ``advance`` runs o
 main thread (with a worker pool they run on a libcosim worker thread).
 """
 
+from pathlib import Path
+
 import pytest
 
 from cosim.tools.isolated import run_isolated
@@ -52,7 +54,7 @@ CASES = {
                    ["V_cmd", "tau_rx", "tau_ry"]),
 }
 
-LIBCOSIM_RUN = r'''
+LIBCOSIM_RUN = HARNESS + r'''
 import sys, threading
 from libcosimpy.CosimExecution import CosimExecution
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -66,7 +68,7 @@ vr = {v.name.decode(): v.reference for v in execution.slave_variables(index)}
 for key, value in PAYLOAD["values"].items():
     execution.real_initial_value(index, vr[key], value)
 # the FMU's class lives in this interpreter once libcosim instantiated it
-slave_class = getattr(sys.modules[PAYLOAD["module"]], PAYLOAD["cls"])
+slave_class = getattr(slave_module(PAYLOAD["module"]), PAYLOAD["cls"])
 threads, advance = set(), slave_class.advance
 def traced(self, t, h):
     threads.add(threading.get_native_id())
@@ -77,7 +79,7 @@ emit({"ok": ok, "time": execution.status().current_time,
       "threads": sorted(threads), "main": threading.get_native_id(),
       "out": observer.last_real_values(index, [vr[name] for name in PAYLOAD["out"]]),
       "hash": observer.last_string_values(index, [vr["build_hash"]])[0].decode(),
-      "cosim": sys.modules["cosim"].__file__})
+      "cosim": running_cosim()})
 '''
 
 FMPY_RUN = HARNESS + r'''
@@ -99,6 +101,7 @@ def test_libcosim_serial_stepping_matches_fmpy(fmus, tmp_path, name):
                                    "out": out})
     assert libcosim["ok"] and libcosim["time"] == N_STEPS * round(H * 1e9)
     assert libcosim["threads"] == [libcosim["main"]]          # serial: inline on the caller's thread
-    assert "/libcosim_" in libcosim["cosim"]                    # the FMU's own cosim copy
+    assert "/libcosim_" in libcosim["cosim"]                    # the FMU's own, renamed cosim copy
+    assert Path(libcosim["cosim"]).parent.name.startswith("cosim_")
     assert libcosim["hash"] == fmpy["hash"] and len(libcosim["hash"]) == 64
     assert libcosim["out"] == pytest.approx(fmpy["out"], rel=1e-12, abs=1e-14)

@@ -22,7 +22,8 @@ NAMES = ["spacecraft", "gimbal_motor", "controller"]
 DEPENDENCIES = {
     "spacecraft": {name: [] for name in ("phi", "theta", "psi", "omega_x", "omega_y", "omega_z", "beta",
                                          "beta_dot", "h_rx", "h_ry", "delta_FT", "dv_z")},
-    "gimbal_motor": {name: ["V_cmd", "beta_dot"] for name in ("M_ox", "current", "omega_em", "tau_em", "V")},
+    "gimbal_motor": {"M_ox": ["V_cmd", "beta_dot"], "current": ["V_cmd", "beta_dot"], "omega_em": ["beta_dot"],
+                     "tau_em": ["V_cmd", "beta_dot"], "V": ["V_cmd"]},
     "controller": {"V_cmd": ["phi", "theta", "omega_x", "omega_y", "beta", "beta_dot"],
                    "tau_rx": ["h_rx"], "tau_ry": ["h_ry"]},
 }
@@ -74,6 +75,16 @@ def test_units_on_every_real_and_declared_dependencies(model_descriptions, name)
                for u in md.find("ModelStructure/Outputs")}
     assert outputs == {out: sorted(deps) for out, deps in DEPENDENCIES[name].items()}
     assert all("dependencies" in u.attrib for u in md.find("ModelStructure/Outputs"))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_documentation_states_the_host_requirements(fmus, name):
+    with zipfile.ZipFile(fmus[name]) as archive:
+        page = archive.read("documentation/index.html").decode()
+        md = archive.read("modelDescription.xml").decode()
+    python = ".".join(map(str, sys.version_info[:2]))
+    assert f"CPython {python}" in page and "numpy" in page and "needsExecutionTool" in page
+    assert 'needsExecutionTool="false"' in md
 
 
 def test_each_fmu_carries_its_own_build_hash(full_build):
@@ -140,24 +151,26 @@ def test_ensure_built_rebuilds_a_stale_build(tmp_path, sources_copy):
     assert stale_build(out, sources_copy) == []
 
 
-def test_fmus_of_different_physics_are_named_and_warn_at_run_time(fmus, tmp_path, sources_copy):
-    """A build from modified physics is another build: stale_fmus says so, and in one process the
-    FMU loaded second runs the first one's cosim and warns at initialization."""
-    with open(sources_copy.package_dir / "physics" / "gimbal_motor.py", "a", encoding="utf-8") as source:
-        source.write("\n# a change after the last build\n")
-    script = Sources().script("gimbal_motor")
-    stale = build_fmus(tmp_path / "out", {"gimbal_motor": script}, sources_copy)["gimbal_motor"]
-    problems = stale_fmus([fmus["spacecraft"], stale])
-    assert len(problems) == 2
-    assert str(stale) in problems[0] and "cosim/physics/gimbal_motor.py changed" in problems[0]
-    assert "different builds" in problems[1]
+def test_fmus_of_different_physics_run_side_by_side_each_with_its_own_code(fmus, tmp_path, sources_copy):
+    """Two gimbal motors, one built from modified physics, in one process: each runs its own code
+    (no shared module), and the modified one is named stale against the sources."""
+    physics = sources_copy.package_dir / "physics" / "gimbal_motor.py"
+    text = physics.read_text()
+    assert "N_g * tau_em)" in text
+    physics.write_text(text.replace("N_g * tau_em)", "2.0 * N_g * tau_em)"))     # double the gimbal torque
+    modified = build_fmus(tmp_path / "out", {"gimbal_motor": sources_copy.script("gimbal_motor")},
+                          sources_copy)["gimbal_motor"]
+    problems = stale_fmus([fmus["gimbal_motor"], modified])
+    assert len(problems) == 1 and str(modified) in problems[0]
+    assert "cosim/physics/gimbal_motor.py changed" in problems[0]
     result = run_isolated(HARNESS + r'''
-sc = open_fmu(PAYLOAD["current"], "sc")
-sc.fmu.exitInitializationMode()
-motor = open_fmu(PAYLOAD["stale"], "motor")
-motor.fmu.exitInitializationMode()
-emit({"sc": sc.messages, "motor": motor.messages})
-''', {"current": str(fmus["spacecraft"]), "stale": str(stale)})
-    assert not any("another 'cosim'" in text for _, _, text in result["sc"])
-    warnings = [text for status, _, text in result["motor"] if status == 1]
-    assert len(warnings) == 1 and "another 'cosim'" in warnings[0]
+torques = []
+for path in (PAYLOAD["current"], PAYLOAD["modified"], PAYLOAD["current"]):
+    f = open_fmu(path, "motor", {"V_cmd": 3.0, "beta_dot": 0.1})
+    f.fmu.exitInitializationMode()
+    torques.append(f.get(["M_ox"])[0])
+emit({"torques": torques, "packages": sorted(n for n in sys.modules if n.startswith("cosim") and "." not in n)})
+''', {"current": str(fmus["gimbal_motor"]), "modified": str(modified)})
+    current, doubled, again = result["torques"]
+    assert doubled == pytest.approx(2.0 * current, rel=1e-12) and again == current and current != 0.0
+    assert len(result["packages"]) == 2 and all(n.startswith("cosim_") for n in result["packages"])
