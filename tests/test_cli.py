@@ -67,3 +67,26 @@ def test_library_errors_end_as_one_line_without_traceback(tmp_path, capsys):
 def test_malformed_set_names_the_option(tmp_path, capsys):
     assert main(["run", str(tmp_path / "x.ssd"), "--set", "no_dot=1"]) == 2
     assert "--set expects component.variable=value" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["run", "x.ssp", "--out", "BLOCKED/out.csv"], "--out"),
+    (["run", "x.ssp", "--plots", "BLOCKED/figures"], "--plots"),
+    (["build", "--out", "BLOCKED/build"], "--out"),
+    (["validate", "x.ssp", "--plot", "BLOCKED/v.png"], "--plot"),
+    (["validate", "x.ssp", "--steps", "0.01,abc"], "--steps"),
+    (["validate", "x.ssp", "--steps", "0,-1"], "--steps"),
+    (["size", "--report", "BLOCKED/report"], "--report"),
+    (["size", "--gear", "5,x"], "--gear"),
+    (["size", "--motors", "NO_SUCH_MOTOR"], "--motors"),
+    (["size", "--burn-time", "-1"], "--burn-time"),
+    (["sweep", "offset_study", "--out", "BLOCKED/sweep.csv"], "--out"),
+    (["sweep", "offset_study", "--plots", "BLOCKED/plots"], "--plots"),
+    (["sweep", "offset_study", "--workers", "0"], "--workers"),
+])
+def test_bad_options_are_refused_before_any_work_in_one_line(argv, option, tmp_path, capsys):
+    blocked = tmp_path / "a_file"                  # a path below a file: unwritable, even for root
+    blocked.write_text("")
+    assert main([arg.replace("BLOCKED", str(blocked)) for arg in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {option}") and err.count("\n") == 1 and "Traceback" not in err

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 #: Where ``build`` writes and ``run`` / ``validate`` look by default.
 DEFAULT_BUILD_DIR = "build"
@@ -36,3 +38,16 @@ def json_safe(value):
         value = float(value)
         return value if math.isfinite(value) else None
     return value
+
+
+def check_writable(path: str | None, option: str, folder: bool = False) -> None:
+    """Refuse, before any work, an output ``path`` (a file, or a ``folder``) that cannot be written."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.exists() and target.is_dir() != folder:
+        kinds = ("a file", "a folder") if folder else ("a folder", "a file")
+        raise UsageError(f"{option} {path}: is {kinds[0]}, not {kinds[1]}")
+    existing = target if target.exists() else next((p for p in target.absolute().parents if p.exists()), None)
+    if existing is None or not os.access(existing, os.W_OK) or (existing != target and not existing.is_dir()):
+        raise UsageError(f"{option} {path}: cannot write there ({existing} is not a writable folder)")

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 
-from cosim.cli.common import DEFAULT_BUILD_DIR, parse_sets
+from cosim.cli.common import DEFAULT_BUILD_DIR, UsageError, check_writable, parse_sets
 from cosim.master import ALGORITHMS
-from cosim.paper.tables import format_tables
+from cosim.paper.tables import format_summary, format_tables
 
 
 def cmd_build(args) -> int:
     from cosim.tools.fmu_build import build_all
 
+    check_writable(args.out, "--out", folder=True)
     for path in build_all(args.out).values():
         print(f"wrote {path}")
     return 0
@@ -31,6 +33,8 @@ def cmd_run(args) -> int:
     from cosim.tools.manifest import stale_system
 
     overrides = parse_sets(args.set)
+    check_writable(args.out, "--out")
+    check_writable(args.plots, "--plots", folder=True)
     path = _system_path(args)
     try:
         system = read_system(path)
@@ -42,6 +46,8 @@ def cmd_run(args) -> int:
         print(f"error: {err}", file=sys.stderr)
         if any(problem.startswith("override") for problem in err.problems):
             print("overrides are given as --set COMPONENT.VARIABLE=VALUE", file=sys.stderr)
+        if any(problem.startswith(("step size", "stop time")) for problem in err.problems):
+            print("the command line gives them as --step H and --stop T [s]", file=sys.stderr)
         return 2
     except SimulationError as err:
         print(f"error: {err}", file=sys.stderr)
@@ -53,27 +59,45 @@ def cmd_run(args) -> int:
         result.to_csv(args.out)
     tr = trajectory(result, system.signals)
     figures = []
-    if args.plots:
+    if args.plots and tr.has_tables():
         from cosim.paper.plots import paper_figures
         figures = [str(p) for p in paper_figures(tr, args.plots, label=f"co-simulation, {args.algorithm}")]
     reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
                "stop_time_s": float(result.t[-1]), "overrides": overrides,
                "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the macro grid",
                "engine": "co-simulation (tvc-cosim master on fmpy)"}
+    tables = {"table2": tr.table2(), "table3": tr.table3()} if tr.has_tables() else {"summary": result.summary()}
     if args.json:
-        print(json.dumps({"table2": tr.table2(), "table3": tr.table3(), "reading": reading}, indent=2))
+        print(json.dumps({**tables, "reading": reading}, indent=2))
     else:
         print(f"{system.name}: {args.algorithm}, h = {result.step_size:g} s, {len(result.t) - 1} steps\n")
-        print(format_tables(tr.table2(), tr.table3()))
+        if tr.has_tables():
+            print(format_tables(tables["table2"], tables["table3"]))
+        else:
+            print("no signal map for the paper's tables (and figures) in this system: every output")
+            print(format_summary(tables["summary"]))
         for written in ([args.out] if args.out else []) + figures:
             print(f"wrote {written}")
     return 0
 
 
+def parse_steps(text: str) -> list[float]:
+    """``--steps 0.01,0.005`` as macro steps [s], each finite and > 0."""
+    try:
+        steps = [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise UsageError(f"--steps expects comma-separated step sizes in seconds, e.g. 0.01,0.005; "
+                         f"got {text!r}") from None
+    if not steps or not all(math.isfinite(h) and h > 0 for h in steps):
+        raise UsageError(f"--steps: every step size must be a finite number > 0 s; got {text!r}")
+    return steps
+
+
 def cmd_validate(args) -> int:
     from cosim.paper.validate import DEFAULT_STEPS, convergence, plot_convergence
 
-    steps = [float(s) for s in args.steps.split(",")] if args.steps else DEFAULT_STEPS
+    steps = parse_steps(args.steps) if args.steps else DEFAULT_STEPS
+    check_writable(args.plot, "--plot")
     report = convergence(_system_path(args), steps, args.algorithm, args.stop)
     if args.plot:
         report["plot"] = str(plot_convergence(report, args.plot))
@@ -118,6 +142,6 @@ def register(subparsers) -> None:
     val.add_argument("--steps", help="comma-separated macro steps [s] (default: 0.01,0.005,0.002,0.001,0.0005)")
     val.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel")
     val.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
-    val.add_argument("--plot", metavar="PNG", default="validate.png", help="log-log error plot (default: validate.png)")
+    val.add_argument("--plot", metavar="PNG", help="write the log-log error plot to PNG")
     val.add_argument("--json", action="store_true")
     val.set_defaults(func=cmd_validate)

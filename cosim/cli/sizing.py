@@ -7,7 +7,7 @@ import sys
 
 from cosim.catalog.load import CATALOG_PATH, load_catalog
 from cosim.catalog.scenarios import READINGS
-from cosim.cli.common import UsageError, json_safe
+from cosim.cli.common import UsageError, check_writable, json_safe
 from cosim.sizing.design import METHODS
 from cosim.sizing.engines import ENGINES
 
@@ -26,6 +26,7 @@ def cmd_size(args) -> int:
     from cosim.sizing.cases import paper_burn, size
     from cosim.sizing.report import table, write_report
 
+    check_writable(args.report, "--report", folder=True)
     catalog = load_catalog(args.catalog or CATALOG_PATH)
     names = list(catalog) if args.motors == ["all"] else args.motors
     unknown = [n for n in names if n not in catalog]
@@ -65,6 +66,8 @@ def cmd_sweep(args) -> int:
 
     if args.scheduler is None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: a local cluster needs at least 1 worker")
+    check_writable(args.out, "--out")
+    check_writable(args.plots, "--plots", folder=True)
     study = load_study(args.config)
     summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
                         engine=args.engine, retry_failed=args.retry_failed, max_runs=args.max_runs,

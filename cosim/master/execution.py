@@ -22,11 +22,17 @@ from cosim.master.graph import execution_order
 from cosim.master.result import Result
 from cosim.master.system import System
 
+#: Most communication steps in one run (every output is recorded at each: memory grows with them).
+MAX_STEPS = 10_000_000
+
 
 def step_count(start_time: float, stop_time: float, step_size: float) -> int:
     """The whole number n >= 1 of steps with start_time + n step_size = stop_time [s] (to 1e-9
     relative); SystemValidationError if there is none."""
     n_steps = round((stop_time - start_time) / step_size) if step_size > 0 else 0
+    if n_steps > MAX_STEPS:
+        raise SystemValidationError([f"{n_steps:.3g} steps of {step_size:g} s to {stop_time:g} s: more than "
+                                     f"{MAX_STEPS:.0e}; use a longer step or a shorter run"])
     if n_steps < 1 or not math.isclose(start_time + n_steps * step_size, stop_time, rel_tol=1e-9, abs_tol=1e-12):
         raise SystemValidationError([f"stop time {stop_time} is not start time + a whole number of steps "
                                      f"of {step_size}"])
@@ -98,6 +104,28 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
     return result(n_steps + 1)
 
 
+def override_problem(system: System, descriptions: dict, key: str) -> str | None:
+    """Why "component.variable" ``key`` cannot be overridden, or None if it can: only parameters
+    (tunable or fixed) and inputs that no connection feeds can be set before a run."""
+    component, _, variable = key.partition(".")
+    if component not in system.components:
+        return f"no component {component!r}"
+    if component not in descriptions:
+        return None                          # its FMU could not be read: reported on its own
+    v = next((v for v in descriptions[component].modelVariables if v.name == variable), None)
+    if v is None:
+        return f"component {component!r} has no variable {variable!r}"
+    if v.causality not in ("parameter", "input") or v.variability == "constant":
+        return f"{variable!r} is a {v.variability} {v.causality}; only parameters and unconnected inputs can be set"
+    feeding = [c for c in system.connections if (c.end_element, c.end_connector) == (component, variable)]
+    if feeding:
+        return f"{variable!r} is connected from {feeding[0].start_element}.{feeding[0].start_connector}"
+    linked = [c for c in system.parameter_links if (c.end_element, c.end_connector) == (component, variable)]
+    if linked:
+        return f"{variable!r} takes its value from the parameter link {linked[0]}"
+    return None
+
+
 def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float | None = None,
              step_size: float | None = None, overrides: dict[str, float] | None = None,
              tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS) -> Result:
@@ -112,18 +140,21 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
     stop_time = system.stop_time if stop_time is None else stop_time
     step_size = system.step_size if step_size is None else step_size
     problems = []
-    if stop_time is None or step_size is None or not step_size > 0:
-        problems.append(f"stop time {stop_time!r} and step size {step_size!r} must be given and positive")
+    if stop_time is None or not math.isfinite(stop_time) or not stop_time > system.start_time:
+        problems.append(f"stop time {stop_time!r} s: give a finite stop time after the start time "
+                        f"{system.start_time:g} s (stop_time, or the system's ssd:DefaultExperiment stopTime)")
+    if step_size is None or not math.isfinite(step_size) or not step_size > 0:
+        problems.append(f"step size {step_size!r} s: give a finite communication step > 0 (step_size, or the "
+                        "system's ssd:DefaultExperiment annotation osp:FixedStepAlgorithm baseStepSize)")
     descriptions, read_problems = load_model_descriptions(system)
     problems += read_problems
     start_values = {name: dict(c.parameters) for name, c in system.components.items()}
     for key, value in (overrides or {}).items():
-        component, _, variable = key.partition(".")
-        if component not in system.components:
-            problems.append(f"override {key!r}: no component {component!r}")
-        elif component in descriptions and variable not in {v.name for v in descriptions[component].modelVariables}:
-            problems.append(f"override {key!r}: component {component!r} has no variable {variable!r}")
+        problem = override_problem(system, descriptions, key)
+        if problem:
+            problems.append(f"override {key!r}: {problem}")
         else:
+            component, _, variable = key.partition(".")
             start_values[component][variable] = value
     problems += check_system(system, descriptions, settable=set(overrides or {}))
     if not problems:
@@ -134,7 +165,15 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
     if problems:
         raise SystemValidationError(problems, str(system.path))
     order = execution_order(system, descriptions)
-    slaves = {name: FmuSlave(name, system.components[name].source, descriptions[name]) for name in order}
+    slaves = {}
+    for name in order:
+        try:
+            slaves[name] = FmuSlave(name, system.components[name].source, descriptions[name])
+        except Exception as err:   # noqa: BLE001 - fmpy raises plain Exceptions (no binary for this platform...)
+            for slave in slaves.values():
+                slave.close()
+            raise SystemValidationError([f"component {name!r}: cannot load {system.components[name].source}: "
+                                         f"{err}"], str(system.path)) from None
     try:
         return run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
                    system.start_time, stop_time, step_size, start_values, tolerance, max_iterations)

@@ -15,6 +15,7 @@ from pathlib import Path
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.logging import addLoggerProxy
 
 from cosim.master.errors import FMI_STATUS, FmuCallError
 
@@ -52,8 +53,11 @@ class FmuSlave:
 
     # -- logging -------------------------------------------------------------------------
     def _logger(self, env, instance, status, category, message):
+        """One message, already formatted with its printf arguments by fmpy's logger proxy."""
         text = message.decode("utf-8", "replace") if message else ""
-        self.log.append(f"[{FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else status}] {text}")
+        label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
+        where = f"{category.decode('utf-8', 'replace')}: " if category else ""
+        self.log.append(f"[{label}] {where}{text}")
 
     def _call(self, function: str, *args):
         try:
@@ -69,7 +73,11 @@ class FmuSlave:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        addLoggerProxy(ctypes.byref(self._callbacks))     # FMI loggers are printf-style: format them
+        try:
+            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception:   # noqa: BLE001 - fmpy raises a plain Exception when fmi2Instantiate returns NULL
+            raise FmuCallError("fmi2Instantiate", FATAL, self.name, self.log) from None
         self._instantiated = True
         self._call("setupExperiment", None, start_time, stop_time)
 

@@ -29,3 +29,8 @@ class Result:
         np.savetxt(path, np.column_stack([self.t] + [self.values[n] for n in names]),
                    delimiter=",", header=header, comments="")
         return Path(path)
+
+    def summary(self) -> dict[str, dict[str, float | str]]:
+        """Per recorded variable: its minimum, maximum and final value and its unit."""
+        return {name: {"min": float(np.min(v)), "max": float(np.max(v)), "final": float(v[-1]),
+                       "unit": self.units.get(name, "")} for name, v in self.values.items()}

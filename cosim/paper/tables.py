@@ -29,3 +29,11 @@ def format_tables(table2: dict, table3: dict) -> str:
             lines.append(f"  {label:28s} {values[key]:12.4f} {paper[key]:10.2f} {diff:+10.1%}")
         lines.append("")
     return "\n".join(lines)
+
+
+def format_summary(summary: dict[str, dict]) -> str:
+    """Minimum, maximum and final value of each recorded variable, with its unit."""
+    lines = [f"{'variable':32s} {'min':>13s} {'max':>13s} {'final':>13s}  unit"]
+    lines += [f"  {name:30s} {s['min']:13.6g} {s['max']:13.6g} {s['final']:13.6g}  {s['unit']}"
+              for name, s in summary.items()]
+    return "\n".join(lines)

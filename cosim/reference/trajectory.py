@@ -19,6 +19,11 @@ SIGNALS = {
 }
 
 
+#: The signals Table 2 and Table 3 are computed from.
+TABLE_SIGNALS = ("phi", "theta", "beta", "beta_dot", "beta_ddot", "delta_FT", "dv_z",
+                 "V", "omega_em", "tau_em", "current")
+
+
 @dataclass
 class Trajectory:
     """Sampled signals of one run: ``t`` [s] and one array per entry of SIGNALS (SI units)."""
@@ -28,6 +33,10 @@ class Trajectory:
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.signals[name]
+
+    def has_tables(self) -> bool:
+        """True if every signal of Table 2 and Table 3 was recorded."""
+        return all(name in self.signals for name in TABLE_SIGNALS)
 
     def table2(self) -> dict[str, float]:
         """Paper Table 2: maxima of |.| (deg, deg/s, rad/s^2), mean delta_FT [deg], v_z [m/s]."""

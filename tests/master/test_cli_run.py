@@ -55,3 +55,28 @@ def test_validate_json_and_plot(paper_build, tmp_path, capsys):
     assert all(len(v) == 2 for v in report["max_error"].values())
     assert set(report["order"]) == set(report["max_error"])
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_system_without_the_paper_signals_prints_every_output(paper_build, capsys):
+    ssd = write_ssd(faulty_system(paper_build), paper_build / "plain.ssd")
+    assert main(["run", str(ssd), "--set", "faulty.u=2", "--stop", "0.5", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result) == {"summary", "reading"}
+    lag = result["summary"]["faulty.y_lag"]
+    assert lag["unit"] == "N.m" and lag["min"] == 0.0 and 0.7 < lag["final"] < 1.0   # 2 (1 - 0.99^50)
+    assert main(["run", str(ssd), "--set", "faulty.u=2", "--stop", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "every output" in out and "faulty.y_lag" in out and "Table 2" not in out
+
+
+def test_missing_step_and_stop_name_where_they_come_from(paper_build, capsys):
+    system = faulty_system(paper_build)
+    system.step_size = system.stop_time = None
+    ssd = write_ssd(system, paper_build / "no_experiment.ssd")
+    assert main(["run", str(ssd), "--set", "faulty.u=1"]) == 2
+    err = capsys.readouterr().err
+    assert "step size None s" in err and "baseStepSize" in err and "stopTime" in err
+    assert "--step H and --stop T" in err and "Traceback" not in err
+    for stop in ("nan", "inf", "1e12"):
+        assert main(["run", str(ssd), "--set", "faulty.u=1", "--step", "0.01", "--stop", stop]) == 2
+        assert "Traceback" not in capsys.readouterr().err

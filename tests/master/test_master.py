@@ -159,6 +159,23 @@ def test_malformed_xml_and_missing_system(tmp_path):
         read_system(tmp_path / "junk.ssp")
 
 
+def test_only_parameters_and_unconnected_inputs_can_be_overridden(paper):
+    with pytest.raises(SystemValidationError) as err:
+        simulate(paper, stop_time=0.01, overrides={
+            "spacecraft.phi": 0.1,                 # an output
+            "spacecraft.M_ox": 1.0,                # an input the motor feeds
+            "spacecraft.J_drive": 1e-3,            # the target of the rotor-inertia link
+            "gimbal_motor.J_reflected": 1e-3,      # a calculated parameter
+            "gimbal_motor.N_g": 12.0})             # fine
+    assert err.value.problems == [
+        "override 'spacecraft.phi': 'phi' is a continuous output; only parameters and unconnected inputs can be set",
+        "override 'spacecraft.M_ox': 'M_ox' is connected from gimbal_motor.M_ox",
+        "override 'spacecraft.J_drive': 'J_drive' takes its value from the parameter link "
+        "gimbal_motor.J_reflected -> spacecraft.J_drive",
+        "override 'gimbal_motor.J_reflected': 'J_reflected' is a fixed calculatedParameter; only parameters and "
+        "unconnected inputs can be set"]
+
+
 def test_misnamed_override_is_named(paper):
     with pytest.raises(SystemValidationError, match="component 'spacecraft' has no variable 'm_sc'"):
         simulate(paper, stop_time=0.01, overrides={"spacecraft.m_sc": 1.0})
