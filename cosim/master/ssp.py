@@ -3,7 +3,8 @@
 Only what the master uses is modelled: components with FMU sources, connectors, connections,
 parameter bindings (inline ``ssd:ParameterValues`` or ``.ssv`` files, parameter names relative
 to their component), the default experiment (start and stop time [s], and libcosim's
-``osp:FixedStepAlgorithm`` step size [s]), and a ``tvc-cosim`` annotation with
+``osp:FixedStepAlgorithm`` step size [s]), and a ``tvc-cosim`` annotation holding one
+``tvc:Annotations`` element (SSP 1.0 allows one element per ``ssc:Annotation``) with
 
 - ``tvc:Signal role=... variable=comp.var``: which variable plays which role in the paper's tables;
 - ``tvc:ParameterLink source=comp.calculatedParameter target=comp.parameter``: a parameter taken
@@ -107,9 +108,9 @@ def read_ssd(path: str | Path) -> System:
         if fixed is not None:
             system.step_size = float(fixed.get("baseStepSize"))
     annotation = f"ssd:Annotations/ssc:Annotation[@type='{TVC_ANNOTATION}']"
-    for signal in root.iterfind(f"{annotation}/tvc:Signal", NS):
+    for signal in root.iterfind(f"{annotation}/tvc:Annotations/tvc:Signal", NS):
         system.signals[signal.get("role")] = signal.get("variable")
-    for link in root.iterfind(f"{annotation}/tvc:ParameterLink", NS):
+    for link in root.iterfind(f"{annotation}/tvc:Annotations/tvc:ParameterLink", NS):
         (start, start_var), (end, end_var) = (link.get(k, "").split(".", 1) if "." in link.get(k, "") else
                                               (link.get(k, ""), "") for k in ("source", "target"))
         system.parameter_links.append(Connection(start, start_var, end, end_var))
@@ -183,8 +184,9 @@ def write_ssd(system: System, path: str | Path) -> Path:
         ET.SubElement(ET.SubElement(annotation, f"{{{OSP}}}Algorithm"), f"{{{OSP}}}FixedStepAlgorithm",
                       baseStepSize=repr(system.step_size), numWorkerThreads="0")
     if system.signals or system.parameter_links:
-        annotation = ET.SubElement(ET.SubElement(root, f"{{{SSD}}}Annotations"), f"{{{SSC}}}Annotation",
-                                   type=TVC_ANNOTATION)
+        annotation = ET.SubElement(ET.SubElement(ET.SubElement(root, f"{{{SSD}}}Annotations"),
+                                                 f"{{{SSC}}}Annotation", type=TVC_ANNOTATION),
+                                   f"{{{TVC}}}Annotations")
         for role, variable in system.signals.items():
             ET.SubElement(annotation, f"{{{TVC}}}Signal", role=role, variable=variable)
         for link in system.parameter_links:
