@@ -5,8 +5,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from fmpy.ssp.ssd import ParameterSet, read_ssd
 from fmpy.ssp.simulation import simulate_ssp
+from fmpy.ssp.ssd import ParameterSet, read_ssd
 
 from cosim.catalog.scenarios import paper_scenario
 from cosim.master import read_system, simulate, write_ssp
