@@ -55,6 +55,8 @@ def cmd_run(args) -> int:
             err.result.to_csv(args.out)
             print(f"results up to t = {err.result.t[-1]:.6g} s written to {args.out}", file=sys.stderr)
         return 1
+    for warning in result.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     if args.out:
         result.to_csv(args.out)
     tr = trajectory(result, system.signals)

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from cosim.master.algorithms import MAX_ITERATIONS, TOLERANCE, NotConverged, step_function
-from cosim.master.checks import check_system, load_model_descriptions
+from cosim.master.checks import bound_value, check_system, load_model_descriptions
 from cosim.master.coupling import Coupling
 from cosim.master.errors import FmuCallError, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
@@ -148,7 +148,8 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
                         "system's ssd:DefaultExperiment annotation osp:FixedStepAlgorithm baseStepSize)")
     descriptions, read_problems = load_model_descriptions(system)
     problems += read_problems
-    start_values = {name: dict(c.parameters) for name, c in system.components.items()}
+    start_values = {name: {p: bound_value(system, name, p, descriptions[name])[0] if name in descriptions else v
+                           for p, v in c.parameters.items()} for name, c in system.components.items()}
     for key, value in (overrides or {}).items():
         problem = override_problem(system, descriptions, key)
         if problem:
@@ -156,7 +157,8 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
         else:
             component, _, variable = key.partition(".")
             start_values[component][variable] = value
-    problems += check_system(system, descriptions, settable=set(overrides or {}))
+    warnings: list[str] = []
+    problems += check_system(system, descriptions, settable=set(overrides or {}), warnings=warnings)
     if not problems:
         try:
             step_count(system.start_time, stop_time, step_size)
@@ -175,7 +177,13 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
             raise SystemValidationError([f"component {name!r}: cannot load {system.components[name].source}: "
                                          f"{err}"], str(system.path)) from None
     try:
-        return run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
-                   system.start_time, stop_time, step_size, start_values, tolerance, max_iterations)
+        result = run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
+                     system.start_time, stop_time, step_size, start_values, tolerance, max_iterations)
     except SystemValidationError as err:         # the run's own checks, named after the system file
         raise SystemValidationError(err.problems, str(system.path)) from None
+    except SimulationError as err:
+        if err.result is not None:
+            err.result.warnings = warnings
+        raise
+    result.warnings = warnings
+    return result

@@ -18,6 +18,7 @@ class Result:
     algorithm: str = ""
     step_size: float = 0.0                 # [s]
     iterations: np.ndarray | None = None   # per step, for the iterative algorithm
+    warnings: list[str] = field(default_factory=list)   # what the checks found legal but worth saying
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.values[name]

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from cosim.master.errors import SystemValidationError
 from cosim.master.system import (
+    BASE_UNITS,
     NS,
     OSP,
     OSP_ANNOTATION,
@@ -36,6 +37,7 @@ from cosim.master.system import (
     Connection,
     Connector,
     System,
+    UnitDefinition,
 )
 
 
@@ -43,7 +45,19 @@ def _tag(element: ET.Element) -> str:
     return element.tag.split("}")[-1]
 
 
-def _parameter_set(node: ET.Element, where: str) -> dict:
+def _units(node: ET.Element | None) -> dict[str, UnitDefinition]:
+    """The ``ssc:Unit`` definitions under ``node`` (ssd:Units or ssv:Units)."""
+    units = {}
+    for unit in ([] if node is None else node.iterfind("ssc:Unit", NS)):
+        base = unit.find("ssc:BaseUnit", NS)
+        attrs = {} if base is None else base.attrib
+        units[unit.get("name")] = UnitDefinition(tuple(int(attrs.get(b, 0)) for b in BASE_UNITS),
+                                                 float(attrs.get("factor", 1.0)), float(attrs.get("offset", 0.0)))
+    return units
+
+
+def _parameter_set(node: ET.Element, where: str, units: dict | None = None) -> dict:
+    """name -> value of an ssv:ParameterSet; a Real's unit attribute goes into ``units``."""
     values = {}
     for parameter in node.iterfind("ssv:Parameters/ssv:Parameter", NS):
         name = parameter.get("name")
@@ -56,7 +70,26 @@ def _parameter_set(node: ET.Element, where: str) -> dict:
                             "Boolean": lambda s: s.lower() in ("true", "1")}[kind](text)
         except (KeyError, ValueError):
             raise SystemValidationError([f"{where}: parameter {name!r}: bad {kind} value {text!r}"]) from None
+        if units is not None and typed.get("unit"):
+            units[name] = typed.get("unit")
     return values
+
+
+def _bindings(node: ET.Element, path: Path, where: str) -> tuple[dict, dict, dict]:
+    """(values, units of values, unit definitions) of the ssd:ParameterBindings of ``node``, in
+    document order (a later binding overrides an earlier one); ``.ssv`` files relative to ``path``."""
+    values, value_units, definitions = {}, {}, {}
+    for binding in node.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        if binding.get("source"):
+            ssv = path.parent / binding.get("source")
+            root = _parse_xml(ssv)
+            definitions.update(_units(root.find("ssv:Units", NS)))
+            values.update(_parameter_set(root, f"{ssv}", value_units))
+        else:
+            for pset in binding.iterfind("ssd:ParameterValues/ssv:ParameterSet", NS):
+                definitions.update(_units(pset.find("ssv:Units", NS)))
+                values.update(_parameter_set(pset, where, value_units))
+    return values, value_units, definitions
 
 
 def _parse_xml(path: Path) -> ET.Element:
@@ -77,28 +110,37 @@ def read_ssd(path: str | Path) -> System:
     system_node = root.find("ssd:System", NS)
     if system_node is None:
         raise SystemValidationError([f"{path}: no ssd:System"])
-    components = {}
+    components, problems = {}, []
+    units = _units(root.find("ssd:Units", NS))
     for node in system_node.iterfind("ssd:Elements/ssd:Component", NS):
         name, source = node.get("name"), node.get("source")
+        if name in components:
+            problems.append(f"component {name!r} is defined twice")
+            continue
         component = Component(name, path.parent / (source or ""))
         for c in node.iterfind("ssd:Connectors/ssd:Connector", NS):
             typed = next(iter(c), None)
             component.connectors[c.get("name")] = Connector(
                 c.get("name"), c.get("kind"), _tag(typed) if typed is not None else "Real",
                 typed.get("unit") if typed is not None else None)
-        for binding in node.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            where = f"{path}: component {name!r}"
-            if binding.get("source"):
-                ssv = path.parent / binding.get("source")
-                component.parameters.update(_parameter_set(_parse_xml(ssv), f"{ssv}"))
-            else:
-                for pset in binding.iterfind("ssd:ParameterValues/ssv:ParameterSet", NS):
-                    component.parameters.update(_parameter_set(pset, where))
+        component.parameters, component.parameter_units, defined = _bindings(node, path, f"{path}: component {name!r}")
+        units.update(defined)
         components[name] = component
+    # system-level bindings name "component.parameter"; a component's own binding takes precedence
+    values, value_units, defined = _bindings(system_node, path, f"{path}: system {system_node.get('name')!r}")
+    units.update(defined)
+    for key, value in values.items():
+        element, _, parameter = key.partition(".")
+        if element not in components or not parameter:
+            problems.append(f"system parameter binding {key!r}: no component {element!r}")
+        elif parameter not in components[element].parameters:
+            components[element].parameters[parameter] = value
+            if key in value_units:
+                components[element].parameter_units[parameter] = value_units[key]
     connections = [Connection(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
                               c.get("endConnector"))
                    for c in system_node.iterfind("ssd:Connections/ssd:Connection", NS)]
-    system = System(root.get("name", path.stem), path, components, connections)
+    system = System(root.get("name", path.stem), path, components, connections, units=units, problems=problems)
     experiment = root.find("ssd:DefaultExperiment", NS)
     if experiment is not None:
         system.start_time = float(experiment.get("startTime", 0.0))

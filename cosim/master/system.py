@@ -37,6 +37,21 @@ class Component:
     source: Path                       # FMU file
     connectors: dict[str, Connector] = field(default_factory=dict)
     parameters: dict[str, float | int | bool | str] = field(default_factory=dict)
+    parameter_units: dict[str, str] = field(default_factory=dict)   # unit a bound Real value is given in
+
+
+#: The SI base units of a unit definition, in the order of ``UnitDefinition.exponents``.
+BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+@dataclass(frozen=True)
+class UnitDefinition:
+    """An SSP/FMI unit: SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) and value_SI = factor
+    value + offset."""
+
+    exponents: tuple[int, ...]
+    factor: float = 1.0
+    offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -65,3 +80,5 @@ class System:
     step_size: float | None = None                # macro step [s]
     signals: dict[str, str] = field(default_factory=dict)   # role -> "component.variable"
     parameter_links: list[Connection] = field(default_factory=list)   # (calculated) parameter -> parameter
+    units: dict[str, UnitDefinition] = field(default_factory=dict)     # the SSD's ssd:Units
+    problems: list[str] = field(default_factory=list)                  # found while reading the file

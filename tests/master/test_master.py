@@ -144,8 +144,8 @@ def test_every_problem_is_listed_at_once(paper_build, tmp_path):
     assert "'spacecraft' has no variable 'nope'" in text
     assert "connector 'u' has kind 'output' but the FMU declares causality 'input'" in text
     assert "parameter 'no_such_parameter' is not a variable" in text
-    assert "input spacecraft.tau_rx is neither connected nor set" in text
-    assert len(err.value.problems) >= 6
+    assert "neither connected nor set" not in text              # a warning (FMI: it keeps its start value)
+    assert len(err.value.problems) >= 5
 
 
 def test_malformed_xml_and_missing_system(tmp_path):

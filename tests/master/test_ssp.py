@@ -4,10 +4,10 @@ import zipfile
 from pathlib import Path
 
 import pytest
-from fmpy.model_description import CoSimulation, ModelDescription, ScalarVariable, SimpleType
+from fmpy.model_description import BaseUnit, CoSimulation, ModelDescription, ScalarVariable, SimpleType, Unit
 
 from cosim.master import SystemValidationError, read_system, simulate, write_ssd, write_ssp
-from cosim.master.checks import check_system, load_model_descriptions
+from cosim.master.checks import bound_value, check_system, load_model_descriptions
 from cosim.master.ssp import read_ssd
 from cosim.master.system import Component, Connection, Connector, System
 
@@ -167,7 +167,9 @@ def checked_pair(tmp_path):
 def test_check_system_passes_a_consistent_system_and_lists_every_problem(tmp_path):
     system, descriptions = checked_pair(tmp_path)
     assert check_system(system, descriptions, settable={"craft.M_ox"}) == []
-    assert check_system(system, descriptions) == ["input craft.M_ox is neither connected nor set"]
+    warnings = []
+    assert check_system(system, descriptions, warnings=warnings) == []          # FMI: it keeps its start value
+    assert warnings == ["input craft.M_ox is neither connected nor set: it keeps its start value None"]
     system.components["craft"].connectors["beta"] = Connector("beta", "input", unit="deg")
     system.connections.append(Connection("motor", "beta", "craft", "tau"))
     system.parameter_links.append(Connection("craft", "beta", "motor", "J_rotor"))
@@ -177,7 +179,7 @@ def test_check_system_passes_a_consistent_system_and_lists_every_problem(tmp_pat
         "component 'craft': connector 'beta' has kind 'input' but the FMU declares causality 'output'",
         "component 'craft': connector 'beta' has unit 'deg', the FMU 'rad'",
         "connection motor.beta -> craft.tau: causality input -> input, expected output -> input",
-        "connection motor.beta -> craft.tau: unit mismatch 'rad' -> 'N.m'",
+        "connection motor.beta -> craft.tau: units 'rad' and 'N.m' differ and 'rad' has no unit definition",
         "connection motor.beta -> craft.tau: input craft.tau is connected twice",
         "parameter link craft.beta -> motor.J_rotor: causality output -> parameter, expected calculatedParameter "
         "-> parameter",
@@ -202,3 +204,94 @@ def test_unreadable_fmus_and_misnamed_overrides_are_listed_before_the_run(tmp_pa
     assert err.value.problems == ["override 'craft.m_sc': component 'craft' has no variable 'm_sc'",
                                   "override 'ghost.x': no component 'ghost'"]
     assert str(tmp_path / "tvc.ssd") in str(err.value)
+
+
+# ------------------------------------------------------------------------------ units and types
+
+def with_units(md, **units):
+    """``md`` with unit definitions: name -> BaseUnit keyword arguments."""
+    md.unitDefinitions = [Unit(name=name, baseUnit=BaseUnit(**base)) for name, base in units.items()]
+    return md
+
+
+NM = {"kg": 1, "m": 2, "s": -2}
+
+
+def torque_pair(start_unit, end_unit, **definitions):
+    source = with_units(description(variable("y", "output", start_unit)), **definitions)
+    sink = with_units(description(variable("u", "input", end_unit)), **definitions)
+    system = System("s", Path("s.ssd"), {"a": Component("a", Path("a.fmu")), "b": Component("b", Path("b.fmu"))},
+                    [Connection("a", "y", "b", "u")])
+    return system, {"a": source, "b": sink}
+
+
+def test_units_are_compared_by_definition_not_by_name():
+    assert check_system(*torque_pair("Nm", "N.m", **{"Nm": NM, "N.m": NM})) == []
+    scaled = check_system(*torque_pair("mN.m", "N.m", **{"mN.m": {**NM, "factor": 1e-3}, "N.m": NM}))
+    assert scaled == ["connection a.y -> b.u: units 'mN.m' -> 'N.m' are one dimension with factor 0.001; "
+                      "this master does not scale connections: give both ends one unit"]
+    other = check_system(*torque_pair("N.m", "A", **{"N.m": NM, "A": {"A": 1}}))
+    assert other == ["connection a.y -> b.u: unit mismatch 'N.m' -> 'A' (different dimensions)"]
+    warnings = []
+    assert check_system(*torque_pair(None, "N.m", **{"N.m": NM}), warnings=warnings) == []
+    assert warnings == ["connection a.y -> b.u: start has no unit; taken as 'N.m'"]
+
+
+def test_bound_types_must_match_the_fmu_variable(tmp_path):
+    system, descriptions = checked_pair(tmp_path)
+    system.components["craft"].parameters.update({"J_drive": True, "off": 1.0})
+    system.components["motor"].parameters.update({"poles": 2.5, "label": 3})
+    assert check_system(system, descriptions, settable={"craft.M_ox"}) == [
+        "component 'motor': parameter 'poles' is bound to the float 2.5, but the FMU variable is Integer",
+        "component 'motor': parameter 'label' is bound to the int 3, but the FMU variable is String",
+        "component 'craft': parameter 'J_drive' is bound to the bool True, but the FMU variable is Real",
+        "component 'craft': parameter 'off' is bound to the float 1.0, but the FMU variable is Boolean"]
+
+
+SSD_WITH_UNITS = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" name="u" version="1.0">
+  <ssd:System name="u">
+    <ssd:Elements>
+      <ssd:Component name="motor" source="motor.fmu">
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="own"><ssv:Parameters>
+            <ssv:Parameter name="L"><ssv:Real value="90" unit="uH"/></ssv:Parameter>
+            <ssv:Parameter name="R"><ssv:Real value="0.5"/></ssv:Parameter>
+          </ssv:Parameters></ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="motor" source="other.fmu"/>
+    </ssd:Elements>
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="system"><ssv:Parameters>
+        <ssv:Parameter name="motor.R"><ssv:Real value="9.0"/></ssv:Parameter>
+        <ssv:Parameter name="motor.k"><ssv:Real value="0.02"/></ssv:Parameter>
+        <ssv:Parameter name="ghost.x"><ssv:Real value="1.0"/></ssv:Parameter>
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+  </ssd:System>
+  <ssd:Units>
+    <ssc:Unit name="uH"><ssc:BaseUnit kg="1" m="2" s="-2" A="-2" factor="1e-6"/></ssc:Unit>
+  </ssd:Units>
+</ssd:SystemStructureDescription>
+"""
+
+
+def test_value_units_system_bindings_and_duplicate_names(tmp_path):
+    (tmp_path / "u.ssd").write_text(SSD_WITH_UNITS)
+    system = read_system(tmp_path / "u.ssd")
+    motor = system.components["motor"]
+    assert motor.parameters == {"L": 90.0, "R": 0.5, "k": 0.02}        # the component's own R wins
+    assert motor.parameter_units == {"L": "uH"}
+    assert system.problems == ["component 'motor' is defined twice",
+                               "system parameter binding 'ghost.x': no component 'ghost'"]
+    md = with_units(description(variable("L", "parameter", "H"), variable("R", "parameter", "Ohm"),
+                                variable("k", "parameter", "1")),
+                    H={"kg": 1, "m": 2, "s": -2, "A": -2}, Ohm={"kg": 1, "m": 2, "s": -3, "A": -2})
+    assert bound_value(system, "motor", "L", md) == (pytest.approx(9e-5), None)
+    assert bound_value(system, "motor", "R", md) == (0.5, None)
+    motor.parameter_units["R"] = "uH"
+    assert bound_value(system, "motor", "R", md)[1] == ("component 'motor': parameter 'R' = 0.5 uH: the FMU variable "
+                                                        "is in 'Ohm', of another dimension")
