@@ -57,6 +57,9 @@ def cmd_run(args) -> int:
         return 1
     for warning in result.warnings:
         print(f"warning: {warning}", file=sys.stderr)
+    if result.ended_by:
+        print(f"component {result.ended_by!r} ended the simulation at t = {result.t[-1]:.6g} s "
+              "(fmi2Terminated): results up to there", file=sys.stderr)
     if args.out:
         result.to_csv(args.out)
     tr = trajectory(result, system.signals)
@@ -65,7 +68,7 @@ def cmd_run(args) -> int:
         from cosim.paper.plots import paper_figures
         figures = [str(p) for p in paper_figures(tr, args.plots, label=f"co-simulation, {args.algorithm}")]
     reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
-               "stop_time_s": float(result.t[-1]), "overrides": overrides,
+               "stop_time_s": float(result.t[-1]), "ended_by": result.ended_by, "overrides": overrides,
                "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the macro grid",
                "engine": "co-simulation (tvc-cosim master on fmpy)"}
     tables = {"table2": tr.table2(), "table3": tr.table3()} if tr.has_tables() else {"summary": result.summary()}

@@ -45,3 +45,8 @@ class FmuCallError(CosimError, RuntimeError):
         self.function, self.status, self.instance, self.log = function, status, instance, log
         label = FMI_STATUS[status] if 0 <= status < len(FMI_STATUS) else str(status)
         super().__init__(f"{function} returned {label} in {instance!r}")
+
+
+class FmuTerminated(FmuCallError):
+    """A slave ended the simulation: its step was discarded and it reports fmi2Terminated (a
+    clean stop, not a failure; what was recorded up to the step stands)."""

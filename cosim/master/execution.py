@@ -16,7 +16,7 @@ import numpy as np
 from cosim.master.algorithms import MAX_ITERATIONS, TOLERANCE, NotConverged, step_function
 from cosim.master.checks import bound_value, check_system, load_model_descriptions
 from cosim.master.coupling import Coupling
-from cosim.master.errors import FmuCallError, SimulationError, SystemValidationError
+from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
 from cosim.master.result import Result
@@ -92,6 +92,10 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
             t = t0 + k * step_size
             try:
                 count = step(coupling, t, step_size, tolerance, max_iterations)
+            except FmuTerminated as err:       # a clean stop: the results up to t stand
+                ended = result(k + 1)
+                ended.ended_by = err.instance
+                return ended
             except FmuCallError as err:
                 raise SimulationError(str(err), err.instance, None, t, result(k + 1), err.log) from None
             except NotConverged as err:

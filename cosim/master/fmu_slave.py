@@ -17,9 +17,10 @@ from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.logging import addLoggerProxy
 
-from cosim.master.errors import FMI_STATUS, FmuCallError
+from cosim.master.errors import FMI_STATUS, FmuCallError, FmuTerminated
 
-WARNING, FATAL = 1, 4
+WARNING, DISCARD, FATAL = 1, 2, 4
+FMI2_TERMINATED = 3        # fmi2StatusKind fmi2Terminated
 
 
 def variable_unit(variable) -> str | None:
@@ -157,15 +158,28 @@ class FmuSlave:
         return write
 
     def make_stepper(self):
-        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false)."""
+        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false).
+
+        A discarded step after which the FMU reports fmi2Terminated (fmi2GetBooleanStatus) raises
+        FmuTerminated: the FMU ends the simulation (FMI 2.0, section 4.2.3).
+        """
         step, component, fail = self._raw("fmi2DoStep"), ctypes.c_void_p(self._fmu.component), self._check
         double, false = ctypes.c_double, ctypes.c_int(0)
 
         def do_step(t: float, h: float) -> None:
             status = step(component, double(t), double(h), false)
+            if status == DISCARD and self.terminated():
+                raise FmuTerminated("fmi2DoStep", status, self.name, self.log)
             if status > WARNING:
                 fail("fmi2DoStep", status)
         return do_step
+
+    def terminated(self) -> bool:
+        """fmi2GetBooleanStatus(fmi2Terminated): the FMU wants the simulation to end."""
+        value = ctypes.c_int(0)
+        status = self._raw("fmi2GetBooleanStatus")(ctypes.c_void_p(self._fmu.component), FMI2_TERMINATED,
+                                                    ctypes.byref(value))
+        return status <= WARNING and bool(value.value)
 
     def get_real(self, names) -> list[float]:
         return self._call("getReal", self.references(names))

@@ -19,6 +19,7 @@ class Result:
     step_size: float = 0.0                 # [s]
     iterations: np.ndarray | None = None   # per step, for the iterative algorithm
     warnings: list[str] = field(default_factory=list)   # what the checks found legal but worth saying
+    ended_by: str | None = None           # a slave that ended the run before the stop time (fmi2Terminated)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.values[name]

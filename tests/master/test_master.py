@@ -191,18 +191,27 @@ def test_nan_output_names_component_variable_and_time(paper_build, monkeypatch, 
     assert not list(tmp_path.glob("tvc_faulty_*"))            # the FMU was freed and removed
 
 
-@pytest.mark.parametrize("kind, status", [("t_discard", "discard"), ("t_fatal", "fatal")])
-def test_fmu_failing_mid_run_keeps_the_results(paper_build, kind, status, monkeypatch, tmp_path):
+def test_fmu_failing_mid_run_keeps_the_results(paper_build, monkeypatch, tmp_path):
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
     with pytest.raises(SimulationError) as err:
-        simulate(faulty_system(paper_build, **{kind: 0.305}), overrides={"faulty.u": 1.0})
+        simulate(faulty_system(paper_build, t_fatal=0.305), overrides={"faulty.u": 1.0})
     e = err.value                       # the step from 0.30 to 0.31 s fails
     assert e.component == "faulty" and e.time == pytest.approx(0.30)
-    assert status in str(e) and "fmi2DoStep" in str(e)
+    assert "fatal" in str(e) and "fmi2DoStep" in str(e)
     assert len(e.result.t) == 31
     assert e.result["faulty.y_lag"][-1] == pytest.approx(1 - 0.99 ** 30)
-    expected = "deliberate exception" if kind == "t_fatal" else "deliberate discard"
-    assert any(expected in line for line in e.fmu_log) and expected in str(e)
+    assert any("deliberate exception" in line for line in e.fmu_log) and "deliberate exception" in str(e)
+    assert not list(tmp_path.glob("tvc_faulty_*"))
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "iterative"])
+def test_an_fmu_ending_the_simulation_is_a_clean_stop(paper_build, algorithm, monkeypatch, tmp_path):
+    """A discarded step after which the FMU reports fmi2Terminated (what pythonfmu does when
+    do_step returns False) ends the run with the results up to that step."""
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    result = simulate(faulty_system(paper_build, t_discard=0.305), algorithm, overrides={"faulty.u": 1.0})
+    assert result.ended_by == "faulty" and len(result.t) == 31 and result.t[-1] == pytest.approx(0.30)
+    assert result["faulty.y_lag"][-1] == pytest.approx(1 - 0.99 ** 30)
     assert not list(tmp_path.glob("tvc_faulty_*"))
 
 
