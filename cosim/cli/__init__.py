@@ -14,8 +14,15 @@ from cosim.cli.common import UsageError
 from cosim.physics.errors import CosimError
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a usage error as one line ``error: ...`` and exit status 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tvc-cosim", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="tvc-cosim", description=__doc__.splitlines()[0])
     subparsers = parser.add_subparsers(dest="command", required=True)
     for group in (paper, simulation, sizing):
         group.register(subparsers)
@@ -23,7 +30,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:                 # --help (0) or a usage error (2, already printed)
+        return int(exit_.code or 0)
     try:
         return args.func(args)
     except (CosimError, UsageError) as err:

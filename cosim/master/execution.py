@@ -108,9 +108,10 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
     return result(n_steps + 1)
 
 
-def override_problem(system: System, descriptions: dict, key: str) -> str | None:
-    """Why "component.variable" ``key`` cannot be overridden, or None if it can: only parameters
-    (tunable or fixed) and inputs that no connection feeds can be set before a run."""
+def override_problem(system: System, descriptions: dict, key: str, value) -> str | None:
+    """Why "component.variable" ``key`` cannot be overridden with ``value``, or None if it can:
+    only parameters (tunable or fixed) and inputs that no connection feeds can be set before a
+    run, with a value of their type (a whole float counts as an Integer)."""
     component, _, variable = key.partition(".")
     if component not in system.components:
         return f"no component {component!r}"
@@ -127,6 +128,12 @@ def override_problem(system: System, descriptions: dict, key: str) -> str | None
     linked = [c for c in system.parameter_links if (c.end_element, c.end_connector) == (component, variable)]
     if linked:
         return f"{variable!r} takes its value from the parameter link {linked[0]}"
+    numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
+    fits = {"Real": numeric and math.isfinite(value), "String": isinstance(value, str),
+            "Integer": numeric and float(value).is_integer(), "Enumeration": numeric and float(value).is_integer(),
+            "Boolean": isinstance(value, bool) or value in (0, 1)}.get(v.type, False)
+    if not fits:
+        return f"{variable!r} is a {v.type}, not {value!r}"
     return None
 
 
@@ -155,7 +162,7 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
     start_values = {name: {p: bound_value(system, name, p, descriptions[name])[0] if name in descriptions else v
                            for p, v in c.parameters.items()} for name, c in system.components.items()}
     for key, value in (overrides or {}).items():
-        problem = override_problem(system, descriptions, key)
+        problem = override_problem(system, descriptions, key, value)
         if problem:
             problems.append(f"override {key!r}: {problem}")
         else:

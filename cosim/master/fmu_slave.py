@@ -86,9 +86,10 @@ class FmuSlave:
         """Set parameters and start values by name (Real, Integer, Boolean, String)."""
         for name, value in values.items():
             v = self.variables[name]
-            setter = {"Real": "setReal", "Integer": "setInteger", "Boolean": "setBoolean",
-                      "String": "setString", "Enumeration": "setInteger"}[v.type]
-            self._call(setter, [v.valueReference], [value])
+            setter, convert = {"Real": ("setReal", float), "Integer": ("setInteger", int),
+                               "Boolean": ("setBoolean", bool), "String": ("setString", str),
+                               "Enumeration": ("setInteger", int)}[v.type]
+            self._call(setter, [v.valueReference], [convert(value)])
 
     def enter_initialization(self) -> None:
         self._call("enterInitializationMode")
