@@ -9,8 +9,8 @@ TESTS = Path(__file__).resolve().parent
 
 @pytest.fixture(scope="session")
 def paper_build(tmp_path_factory):
-    """Folder with spacecraft.fmu, gimbal_motor.fmu, controller.fmu, faulty.fmu, vendor_motor.fmu
-    and tvc_paper.ssp."""
+    """Folder with spacecraft.fmu, gimbal_motor.fmu, controller.fmu, faulty.fmu, discrete.fmu,
+    vendor_motor.fmu and tvc_paper.ssp."""
     from cosim.tools.fmu_build import build_fmus
     from cosim.tools.sources import FMU_SCRIPTS, Sources
     from cosim.tools.systems import write_paper_ssp
@@ -18,7 +18,8 @@ def paper_build(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("paper_build")
     scripts = {**{name: Sources().script(name) for name in FMU_SCRIPTS},
-               "faulty": TESTS / "master" / "faulty" / "faulty_fmu.py"}
+               "faulty": TESTS / "master" / "faulty" / "faulty_fmu.py",
+               "discrete": TESTS / "master" / "discrete" / "discrete_fmu.py"}
     build_fmus(out, scripts)
     build_vendor_motor(out)
     write_paper_ssp(out)

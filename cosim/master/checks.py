@@ -146,8 +146,8 @@ def check_system(system: System, model_descriptions: dict, settable: set[str] = 
             problems.append(f"connection {c}: causality {start.causality} -> {end.causality}, expected output -> input")
         if start.type != end.type:
             problems.append(f"connection {c}: type {start.type} -> {end.type}")
-        elif start.type != "Real":
-            problems.append(f"connection {c}: {start.type} connections are not supported (this master couples Reals)")
+        elif start.type == "String":
+            problems.append(f"connection {c}: String connections are not supported (Real, Integer and Boolean are)")
         units = variable_unit(start), variable_unit(end)
         if None in units:
             if units != (None, None):

@@ -20,6 +20,10 @@ from fmpy.logging import addLoggerProxy
 from cosim.master.errors import FMI_STATUS, FmuCallError, FmuTerminated
 
 WARNING, DISCARD, FATAL = 1, 2, 4
+#: The FMI value kind of each variable type the coupling exchanges, its C type and conversion.
+_KIND = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+_CTYPE = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int}
+_TO_C = {"Real": float, "Integer": round, "Boolean": lambda v: int(bool(v))}
 FMI2_TERMINATED = 3        # fmi2StatusKind fmi2Terminated
 
 
@@ -29,9 +33,10 @@ def variable_unit(variable) -> str | None:
 
 
 class FmuSlave:
-    """An FMU instance; variables are addressed by name, values are floats (Real only).
+    """An FMU instance; variables are addressed by name, values are floats.
 
-    ``outputs`` are its Real outputs in model-description order, ``units`` their units ("" for none).
+    ``outputs`` are its Real, Integer and Boolean outputs in model-description order (String
+    outputs are not exchanged or recorded), ``units`` their units ("" for none).
     """
 
     def __init__(self, name: str, fmu_path: str | Path, model_description=None):
@@ -39,7 +44,7 @@ class FmuSlave:
         self.path = Path(fmu_path)
         self.md = model_description or read_model_description(str(self.path))
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output" and v.type in _KIND]
         self.units = {name: variable_unit(self.variables[name]) or "" for name in self.outputs}
         self.log: list[str] = []
         self._unzipped = Path(tempfile.mkdtemp(prefix=f"tvc_{name}_"))
@@ -130,33 +135,68 @@ class FmuSlave:
         self._fatal = self._fatal or status >= FATAL
         raise FmuCallError(function, status, self.name, self.log)
 
-    def _vectors(self, names):
+    def _groups(self, names) -> dict[str, list[tuple[int, str]]]:
+        """FMI value kind (Real, Integer, Boolean) -> (position, name) of ``names``."""
+        groups: dict[str, list[tuple[int, str]]] = {}
+        for position, name in enumerate(names):
+            groups.setdefault(_KIND[self.variables[name].type], []).append((position, name))
+        return groups
+
+    def _accessor(self, direction: str, kind: str, names):
+        """A preallocated fmi2Get<kind> / fmi2Set<kind> call on ``names``: (function, its C vector)."""
         n = len(names)
-        return ctypes.c_size_t(n), (ctypes.c_uint * n)(*self.references(names)), (ctypes.c_double * n)()
+        vr, values = (ctypes.c_uint * n)(*self.references(names)), (_CTYPE[kind] * n)()
+        raw, component, fail = self._raw(f"fmi2{direction}{kind}"), ctypes.c_void_p(self._fmu.component), self._check
+        function, size = f"fmi2{direction}{kind}", ctypes.c_size_t(n)
+
+        def call() -> None:
+            status = raw(component, vr, size, values)
+            if status > WARNING:
+                fail(function, status)
+        return call, values
 
     def make_reader(self, names):
-        """A function returning the Real values of ``names`` as a list (preallocated call)."""
-        n, vr, values = self._vectors(names)
-        get, component, fail = self._raw("fmi2GetReal"), ctypes.c_void_p(self._fmu.component), self._check
+        """A function returning the values of ``names`` as a list of floats (Integer and Boolean
+        values as whole numbers); each call is one preallocated FMI call per value kind."""
+        groups = self._groups(names)
+        if list(groups) in ([], ["Real"]):              # the hot path: one call, no conversion
+            call, values = self._accessor("Get", "Real", names)
 
-        def read() -> list[float]:
-            status = get(component, vr, n, values)
-            if status > WARNING:
-                fail("fmi2GetReal", status)
-            return values[:]
-        return read
+            def read() -> list[float]:
+                call()
+                return values[:]
+            return read
+        parts = [(positions, *self._accessor("Get", kind, [n for _, n in items]))
+                 for kind, items in groups.items() for positions in [[p for p, _ in items]]]
+
+        def read_mixed() -> list[float]:
+            out = [0.0] * len(names)
+            for positions, call, values in parts:
+                call()
+                for position, value in zip(positions, values):
+                    out[position] = float(value)
+            return out
+        return read_mixed
 
     def make_writer(self, names):
-        """A function setting the Real values of ``names`` from a sequence."""
-        n, vr, values = self._vectors(names)
-        set_, component, fail = self._raw("fmi2SetReal"), ctypes.c_void_p(self._fmu.component), self._check
+        """A function setting ``names`` from a sequence of numbers (rounded for an Integer, nonzero
+        is true for a Boolean)."""
+        groups = self._groups(names)
+        if list(groups) in ([], ["Real"]):
+            call, values = self._accessor("Set", "Real", names)
 
-        def write(data) -> None:
-            values[:] = data
-            status = set_(component, vr, n, values)
-            if status > WARNING:
-                fail("fmi2SetReal", status)
-        return write
+            def write(data) -> None:
+                values[:] = data
+                call()
+            return write
+        parts = [(positions, *self._accessor("Set", kind, [n for _, n in items]), _TO_C[kind])
+                 for kind, items in groups.items() for positions in [[p for p, _ in items]]]
+
+        def write_mixed(data) -> None:
+            for positions, call, values, convert in parts:
+                values[:] = [convert(data[p]) for p in positions]
+                call()
+        return write_mixed
 
     def make_stepper(self):
         """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false).

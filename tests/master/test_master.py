@@ -272,3 +272,29 @@ def test_nan_reaching_a_connection_is_named_with_the_iterative_algorithm(paper_b
         simulate(system, "iterative")
     assert (err.value.component, err.value.variable) == ("a", "y_lag")
     assert err.value.time == pytest.approx(0.51) and len(err.value.result.t) == 51
+
+
+def test_integer_and_boolean_connections_are_exchanged_and_recorded(paper_build, tmp_path):
+    """a.count (Integer) -> b.n_in, a.even (Boolean) -> b.flag_in; b echoes them (String
+    parameters bound, String outputs not recorded)."""
+    components = {}
+    shutil.copy(paper_build / "discrete.fmu", tmp_path)
+    for name in ("a", "b"):
+        c = Component(name, tmp_path / "discrete.fmu", parameters={"start_count": 3, "label": f"is {name}"})
+        c.connectors = {n: Connector(n, kind, kind_type) for n, kind, kind_type in (
+            ("count", "output", "Integer"), ("even", "output", "Boolean"), ("n_in", "input", "Integer"),
+            ("flag_in", "input", "Boolean"))}
+        components[name] = c
+    components["b"].parameters["gain"] = 2.0
+    system = System("discrete", tmp_path / "discrete.ssd", components,
+                    [Connection("a", "count", "b", "n_in"), Connection("a", "even", "b", "flag_in")],
+                    stop_time=0.05, step_size=0.01)
+    write_ssd(system, tmp_path / "discrete.ssd")
+    result = simulate(read_system(tmp_path / "discrete.ssd"), "gauss-seidel", overrides={"b.x_in": 0.5})
+    assert result["a.count"].tolist() == [3, 4, 5, 6, 7, 8]
+    assert result["a.even"].tolist() == [0, 1, 0, 1, 0, 1]
+    assert result["b.echo"].tolist() == [2 * (n + e + 0.5) for n, e in zip(result["a.count"], result["a.even"])]
+    assert "a.tag" not in result.values
+    assert any("input a.n_in is neither connected nor set" in w for w in result.warnings)
+    csv = result.to_csv(tmp_path / "discrete.csv").read_text().splitlines()
+    assert "a.count []" in csv[0] and "a.even []" in csv[0] and len(csv) == 7
