@@ -17,6 +17,7 @@ from pathlib import Path
 from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
+from cosim.tools.launcher import install_launcher
 from cosim.tools.manifest import (
     MANIFEST_FILE,
     combined_hash,
@@ -39,7 +40,7 @@ def stage_package(dest: Path, scripts: Mapping[str, Path], sources: Sources) -> 
     """Copy the shipped packages to ``dest/cosim`` and stamp them for the FMUs of ``scripts``.
 
     The stamp (``BUILD_STAMP.json``) holds the hash of the shipped set, each script module's build
-    hash (shipped set and script) and every input file's hash.
+    hash (shipped set, script and launcher source) and every input file's hash.
     """
     package = Path(dest) / "cosim"
     package.mkdir(parents=True)
@@ -47,7 +48,7 @@ def stage_package(dest: Path, scripts: Mapping[str, Path], sources: Sources) -> 
     for name in SHIPPED_PACKAGES:
         shutil.copytree(sources.package_dir / name, package / name,
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    inputs = {**shipped_inputs(sources), **file_hashes(sources, scripts.values())}
+    inputs = {**shipped_inputs(sources), **file_hashes(sources, [*scripts.values(), sources.launcher_source])}
     stamp = {"package_hash": combined_hash(shipped_inputs(sources)),
              "build_hashes": {script.stem: combined_hash(fmu_inputs(sources, script)) for script in scripts.values()},
              "inputs": inputs}
@@ -96,6 +97,7 @@ def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = N
                 sys.modules.pop(script.stem, None)
                 built[name] = Path(FmuBuilder.build_FMU(
                     script, dest=out_dir / f"{name}.fmu", project_files=[package]))
+                install_launcher(built[name], sources)
                 sys.modules.pop(script.stem, None)
         finally:
             sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path

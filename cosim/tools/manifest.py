@@ -2,7 +2,8 @@
 
 What defines each artifact:
 
-- a pythonfmu FMU: the shipped packages (``sources.SHIPPED_PACKAGES``) and its wrapper script;
+- a pythonfmu FMU: the shipped packages (``sources.SHIPPED_PACKAGES``), its wrapper script and the C
+  launcher that becomes its binary (``fmus/launcher/tvc_launcher.c``);
 - the C vendor motor: its modelDescription.xml and C sources;
 - a system (``.ssp``): what defines its FMUs, plus the code that writes it
   (``cosim/tools/systems.py`` and the ``cosim/master`` package, the SSD writer).
@@ -60,8 +61,8 @@ def shipped_inputs(sources: Sources) -> dict[str, str]:
 
 
 def fmu_inputs(sources: Sources, script: Path) -> dict[str, str]:
-    """What defines a pythonfmu FMU: the shipped set and its wrapper ``script``."""
-    return {**shipped_inputs(sources), **file_hashes(sources, [script])}
+    """What defines a pythonfmu FMU: the shipped set, its wrapper ``script`` and the launcher source."""
+    return {**shipped_inputs(sources), **file_hashes(sources, [script, sources.launcher_source])}
 
 
 def vendor_inputs(sources: Sources) -> dict[str, str]:
@@ -157,7 +158,8 @@ def stale_fmus(fmu_paths: Iterable[str | Path], sources: Sources | None = None) 
                         continue
                     script = sources.script(scripts[module])
                     built = {label: h for label, h in stamp.get("inputs", {}).items()
-                             if label.startswith("cosim/") or label == sources.label(script)}
+                             if label.startswith("cosim/")
+                             or label in (sources.label(script), sources.label(sources.launcher_source))}
                     current = fmu_inputs(sources, script)
                 elif _is_our_vendor_motor(archive, sources):
                     built = {sources.label(sources.vendor_dir / name): content_hash(archive.read(name), name)

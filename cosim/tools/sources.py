@@ -5,7 +5,7 @@ motor and scenario data) and ``fmi`` (the FMU base class, units and parameter ta
 ``cosim/__init__.py``. Every FMU carries a copy of exactly these; a test checks that they import
 nothing else of the project.
 
-The FMU sources (the pythonfmu wrapper scripts and the C vendor motor) live in the top-level
+The FMU sources (the pythonfmu wrapper scripts, their C launcher and the C vendor motor) live in the top-level
 ``fmus/`` folder of a checkout, the source of truth; a plain ``pip install`` carries a copy of
 that folder as the package data ``cosim/_fmus``.
 """
@@ -29,6 +29,8 @@ FMU_SCRIPTS = {
 }
 #: The C vendor motor's source tree (modelDescription.xml and sources/), in the FMU sources folder.
 VENDOR_MOTOR = "vendor_motor_c"
+#: The C launcher installed as the linux64 binary of every pythonfmu FMU (``tools/launcher.py``).
+LAUNCHER_SOURCE = "launcher/tvc_launcher.c"
 
 
 class BuildError(CosimError, RuntimeError):
@@ -67,6 +69,11 @@ class Sources:
     def vendor_dir(self) -> Path:
         """The C vendor motor's source tree."""
         return self.fmu_dir / VENDOR_MOTOR
+
+    @property
+    def launcher_source(self) -> Path:
+        """The C source of the launcher of the pythonfmu FMUs."""
+        return self.fmu_dir / LAUNCHER_SOURCE
 
     def label(self, path: Path) -> str:
         """A file's name in stamps and messages: ``cosim/...`` or ``fmus/...`` (POSIX)."""

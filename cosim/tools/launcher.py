@@ -1,0 +1,196 @@
+"""Install our C launcher (``fmus/launcher/tvc_launcher.c``) as the binary of a pythonfmu FMU.
+
+pythonfmu's binary needs libpython's symbols in the host process and, when it initializes Python
+itself, finalizes it from a library destructor at exit (which crashes C hosts). The launcher
+replaces it as ``binaries/linux64/<modelIdentifier>.so``, loads the original (moved beside it as
+``<modelIdentifier>_pythonfmu.so``) and forwards every FMI call to it. It also brings libpython into
+a C host, initializes Python once and never finalizes it, and answers FMI call-sequence violations
+with fmi2Error (see ``docs/fmus/pythonfmu-notes.md``).
+
+Two resource files feed it:
+
+- ``resources/tvc_python.txt``: ``libpython <path>`` (the shared libpython of the building
+  interpreter, from sysconfig ``LIBDIR``/``INSTSONAME``), ``home <sys.base_prefix>`` and one
+  ``path <dir>`` per site-packages folder the embedded interpreter needs (numpy). The environment
+  variable ``TVC_COSIM_LIBPYTHON`` overrides the libpython path at run time;
+- ``resources/tvc_rules.txt``: ``<type> <valueReference> <causality> <variability>`` per variable
+  of the modelDescription.xml, the rules of fmi2Set<Type>.
+
+Only for linux64 hosts (Linux on x86_64): elsewhere :func:`install_launcher` leaves the FMU exactly
+as pythonfmu built it. Not shipped inside the FMUs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import site
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+from cosim.tools.sources import BuildError, Sources
+
+#: The environment variable that overrides the recorded libpython path (read by the launcher).
+LIBPYTHON_VARIABLE = "TVC_COSIM_LIBPYTHON"
+#: Resource files the launcher reads.
+PYTHON_FILE = "tvc_python.txt"
+RULES_FILE = "tvc_rules.txt"
+#: pythonfmu's own binary keeps this suffix beside the launcher.
+INNER_SUFFIX = "_pythonfmu.so"
+PLATFORM = "linux64"
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
+LIBS = ("-ldl", "-lm", "-pthread")
+_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+
+
+class LauncherError(BuildError):
+    """The launcher could not be compiled or installed; carries the compiler output if it failed."""
+
+
+def supported() -> bool:
+    """True where the launcher is built: Linux on x86_64 (FMI's ``linux64``)."""
+    return sys.platform.startswith("linux") and platform.machine().lower() in ("x86_64", "amd64")
+
+
+def compile_launcher(source: Path, cache_dir: Path | None = None) -> Path:
+    """The launcher compiled from ``source``, cached per hash of the source, flags and compiler.
+
+    Parameters
+    ----------
+    source : path
+        ``tvc_launcher.c``.
+    cache_dir : path, optional
+        Where compiled launchers are kept (default: ``<tmp>/tvc_launcher-<uid>``).
+
+    Raises
+    ------
+    LauncherError
+        If gcc is missing or fails (with its output).
+    """
+    compiler = shutil.which("gcc")
+    if compiler is None:
+        raise LauncherError("gcc not found on PATH: it compiles the FMU launcher (fmus/launcher/tvc_launcher.c)")
+    try:
+        version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as err:
+        raise LauncherError(f"{compiler} --version failed: {err}") from err
+    digest = hashlib.sha256(Path(source).read_bytes())
+    digest.update(" ".join((*CFLAGS, *LIBS, version)).encode())
+    cache_dir = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / f"tvc_launcher-{os.getuid()}"
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    target = cache_dir / f"tvc_launcher-{digest.hexdigest()[:16]}.so"
+    if target.is_file():
+        return target
+    partial = cache_dir / f"{target.name}.{os.getpid()}.tmp"
+    proc = subprocess.run([compiler, *CFLAGS, "-o", str(partial), str(source), *LIBS],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        partial.unlink(missing_ok=True)
+        raise LauncherError(f"compiling {source} failed (exit code {proc.returncode}):\n{proc.stdout}{proc.stderr}")
+    os.replace(partial, target)      # atomic: a concurrent build sees the whole file or none
+    return target
+
+
+def libpython_path() -> Path:
+    """The shared libpython of this interpreter (sysconfig ``LIBDIR``/``INSTSONAME``), or the best guess."""
+    libdir = Path(sysconfig.get_config_var("LIBDIR") or sys.base_prefix + "/lib")
+    names = [n for n in (sysconfig.get_config_var("INSTSONAME"), sysconfig.get_config_var("LDLIBRARY")) if n]
+    multiarch = sysconfig.get_config_var("MULTIARCH")
+    candidates = [folder / name for name in names
+                  for folder in (libdir, *([libdir / multiarch] if multiarch else []))]
+    for candidate in candidates:
+        if candidate.suffix != ".a" and candidate.is_file():
+            return candidate
+    return candidates[0] if candidates else libdir / f"libpython{sys.version_info[0]}.{sys.version_info[1]}.so"
+
+
+def site_paths() -> list[str]:
+    """The site-packages folders of this interpreter that an embedded one needs (numpy's first)."""
+    import numpy  # only to find where the build's numpy lives
+
+    paths = [str(Path(numpy.__file__).resolve().parents[1]), *site.getsitepackages()]
+    if site.ENABLE_USER_SITE:
+        paths.append(site.getusersitepackages())
+    unique = []
+    for path in paths:
+        if Path(path).is_dir() and path not in unique:
+            unique.append(path)
+    return unique
+
+
+def python_config() -> str:
+    """The text of ``resources/tvc_python.txt`` for this interpreter."""
+    lines = [f"# read by the FMU launcher in a process without Python; ${LIBPYTHON_VARIABLE} overrides libpython",
+             f"libpython {libpython_path()}", f"home {sys.base_prefix}",
+             *(f"path {path}" for path in site_paths())]
+    return "\n".join(lines) + "\n"
+
+
+def variable_rules(model_description: bytes) -> str:
+    """The text of ``resources/tvc_rules.txt``: ``type vr causality variability`` per variable."""
+    root = ElementTree.fromstring(model_description)
+    lines = ["# type valueReference causality variability (from modelDescription.xml)"]
+    for var in root.iter("ScalarVariable"):
+        kind = next((child.tag for child in var if child.tag in _TYPES), None)
+        if kind is None:
+            raise LauncherError(f"variable {var.get('name')!r} has no type element")
+        lines.append(f"{kind} {int(var.get('valueReference'))} {var.get('causality', 'local')} "
+                     f"{var.get('variability', 'continuous')}")
+    return "\n".join(lines) + "\n"
+
+
+def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
+    """Make the launcher the linux64 binary of the pythonfmu FMU ``fmu``, in place.
+
+    The FMU is rewritten atomically (a new archive beside it, then renamed over it):
+    ``binaries/linux64/<modelIdentifier>.so`` becomes the launcher, pythonfmu's binary is kept as
+    ``<modelIdentifier>_pythonfmu.so`` (installing again only replaces the launcher), and
+    ``resources/tvc_python.txt`` and ``resources/tvc_rules.txt`` are written. On a platform other
+    than linux64 the FMU is left as pythonfmu built it.
+
+    Raises
+    ------
+    LauncherError
+        If the launcher does not compile, or the FMU has no linux64 binary.
+    """
+    if not supported():
+        return
+    fmu, sources = Path(fmu), sources or Sources()
+    launcher = compile_launcher(sources.launcher_source).read_bytes()
+    with zipfile.ZipFile(fmu) as archive:
+        entries = {info.filename: (info, archive.read(info)) for info in archive.infolist()}
+    md = entries["modelDescription.xml"][1]
+    cosim = ElementTree.fromstring(md).find("CoSimulation")
+    if cosim is None:
+        raise LauncherError(f"{fmu}: not a co-simulation FMU")
+    identifier = cosim.get("modelIdentifier")
+    binary, inner = f"binaries/{PLATFORM}/{identifier}.so", f"binaries/{PLATFORM}/{identifier}{INNER_SUFFIX}"
+    if binary not in entries:
+        raise LauncherError(f"{fmu}: has no {binary}")
+    original = entries[inner][1] if inner in entries else entries[binary][1]
+    replaced = {binary: launcher, inner: original,
+                f"resources/{PYTHON_FILE}": python_config().encode(),
+                f"resources/{RULES_FILE}": variable_rules(md).encode()}
+    handle, partial = tempfile.mkstemp(prefix=f".{fmu.stem}.", suffix=".fmu.tmp", dir=fmu.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as out:
+            for name, (info, data) in entries.items():
+                if name not in replaced:
+                    out.writestr(info, data)
+            for name, data in replaced.items():
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                out.writestr(info, data)
+        os.chmod(partial, fmu.stat().st_mode & 0o777)
+        os.replace(partial, fmu)
+    except BaseException:
+        Path(partial).unlink(missing_ok=True)
+        raise
