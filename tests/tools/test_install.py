@@ -34,7 +34,8 @@ def tvc_cosim(site, cwd, *args) -> subprocess.CompletedProcess:
 
 def test_the_wheel_carries_the_fmu_sources_and_the_data(installed):
     for rel in ("cosim/_fmus/spacecraft/spacecraft_fmu.py", "cosim/_fmus/gimbal_motor/gimbal_motor_fmu.py",
-                "cosim/_fmus/controller/controller_fmu.py", "cosim/_fmus/vendor_motor_c/modelDescription.xml",
+                "cosim/_fmus/controller/controller_fmu.py", "cosim/_fmus/launcher/tvc_launcher.c",
+                "cosim/_fmus/vendor_motor_c/modelDescription.xml",
                 "cosim/_fmus/vendor_motor_c/sources/vendor_motor_fmi2.c", "cosim/catalog/motors.toml",
                 "cosim/sizing/studies/offset_study.toml"):
         assert (installed / rel).is_file(), rel
