@@ -42,6 +42,8 @@ LIBPYTHON_VARIABLE = "TVC_COSIM_LIBPYTHON"
 #: Resource files the launcher reads.
 PYTHON_FILE = "tvc_python.txt"
 RULES_FILE = "tvc_rules.txt"
+#: The launcher's C source, carried in ``resources/`` of each FMU (it is part of the FMU's build hash).
+LAUNCHER_COPY = "tvc_launcher.c"
 #: pythonfmu's own binary keeps this suffix beside the launcher.
 INNER_SUFFIX = "_pythonfmu.so"
 PLATFORM = "linux64"
@@ -152,7 +154,8 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
     The FMU is rewritten atomically (a new archive beside it, then renamed over it):
     ``binaries/linux64/<modelIdentifier>.so`` becomes the launcher, pythonfmu's binary is kept as
     ``<modelIdentifier>_pythonfmu.so`` (installing again only replaces the launcher), and
-    ``resources/tvc_python.txt`` and ``resources/tvc_rules.txt`` are written. On a platform other
+    ``resources/tvc_python.txt``, ``resources/tvc_rules.txt`` and a copy of the launcher's source
+    ``resources/tvc_launcher.c`` are written. On a platform other
     than linux64 the FMU is left as pythonfmu built it.
 
     Raises
@@ -164,6 +167,7 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
         return
     fmu, sources = Path(fmu), sources or Sources()
     launcher = compile_launcher(sources.launcher_source).read_bytes()
+    launcher_source = sources.launcher_source.read_bytes()
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: (info, archive.read(info)) for info in archive.infolist()}
     md = entries["modelDescription.xml"][1]
@@ -177,7 +181,8 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
     original = entries[inner][1] if inner in entries else entries[binary][1]
     replaced = {binary: launcher, inner: original,
                 f"resources/{PYTHON_FILE}": python_config().encode(),
-                f"resources/{RULES_FILE}": variable_rules(md).encode()}
+                f"resources/{RULES_FILE}": variable_rules(md).encode(),
+                f"resources/{LAUNCHER_COPY}": launcher_source}
     handle, partial = tempfile.mkstemp(prefix=f".{fmu.stem}.", suffix=".fmu.tmp", dir=fmu.parent)
     try:
         with os.fdopen(handle, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as out:

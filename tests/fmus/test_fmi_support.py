@@ -23,6 +23,7 @@ from cosim.fmi.units import UnitReal, si_exponents
 from cosim.physics.integrators import rk4_substeps
 from cosim.tools.fmu_build import build_fmus
 from cosim.tools.isolated import run_isolated
+from cosim.tools.launcher import LAUNCHER_COPY, supported
 from cosim.tools.manifest import combined_hash, content_hash
 from cosim.tools.sources import BuildError
 from tests import REPO
@@ -88,6 +89,9 @@ def test_units_capabilities_and_stamp(toy_fmu, model_description):
                    for name in archive.namelist()
                    if name.startswith("resources/cosim/") and not name.endswith(STAMP_FILE)}
         shipped["toy_fmu.py"] = content_hash(archive.read("resources/toy_fmu.py"), "toy_fmu.py")
+        if supported():   # the launcher's source, carried beside the binary compiled from it
+            shipped["fmus/launcher/tvc_launcher.c"] = content_hash(archive.read(f"resources/{LAUNCHER_COPY}"),
+                                                                   LAUNCHER_COPY)
     assert stamp.find("String").get("start") == combined_hash(shipped)
 
 
