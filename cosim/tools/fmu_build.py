@@ -23,6 +23,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
+from cosim.tools.launcher import install_launcher
 from cosim.tools.manifest import MANIFEST_FILE, combined_hash, fmu_inputs, stale_build, stale_fmus, write_manifest
 from cosim.tools.sources import FMU_SCRIPTS, SHIPPED_PACKAGES, BuildError, Sources
 from cosim.tools.systems import write_paper_ssp, write_vendor_ssp
@@ -134,6 +135,7 @@ def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = N
                     built[name] = Path(FmuBuilder.build_FMU(staged_script, dest=out_dir / f"{name}.fmu",
                                                             project_files=[package],
                                                             documentation_folder=documentation))
+                    install_launcher(built[name], sources)
                 finally:    # pythonfmu imported the staged code to describe it: forget it again
                     for module in [m for m in sys.modules if m == staged_script.stem
                                    or m.split(".")[0] == package.name]:

@@ -24,6 +24,7 @@ from cosim.fmi.units import UnitReal, si_exponents
 from cosim.physics.integrators import rk4_substeps
 from cosim.tools.fmu_build import build_fmus
 from cosim.tools.isolated import run_isolated
+from cosim.tools.launcher import LAUNCHER_COPY, supported
 from cosim.tools.manifest import combined_hash, fmu_inputs
 from cosim.tools.sources import Sources
 from tests import REPO
@@ -95,11 +96,13 @@ def test_units_capabilities_and_stamp(toy_fmu, model_description):
                    for name in archive.namelist() if name.startswith(f"resources/{package}/")
                    and not name.endswith(STAMP_FILE)}
         script = archive.read(f"resources/toy_fmu_{package[6:]}.py").decode()
+        launcher = archive.read(f"resources/{LAUNCHER_COPY}").decode() if supported() else None
     assert sorted(shipped) == sorted(path.relative_to(sources.package_dir).as_posix()
                                      for path in sources.shipped_files())
     for rel, text in shipped.items():
         assert text == (sources.package_dir / rel).read_text().replace("from cosim.", f"from {package}."), rel
     assert script == TOY.read_text().replace("from cosim.", f"from {package}.")
+    assert launcher in (None, sources.launcher_source.read_text())    # the source its binary is built from
 
 
 def test_model_structure(model_description):
