@@ -85,8 +85,8 @@ class TvcSlave(Fmi2Slave):
         self.register_variable(String(
             "build_hash", causality=Fmi2Causality.local, variability=Fmi2Variability.constant,
             initial=Fmi2Initial.exact,
-            description="sha256 of everything this FMU was built from: the shipped cosim packages "
-                        "and its wrapper script"))
+            description="sha256 of everything this FMU was built from: the shipped cosim packages, "
+                        "its wrapper script and its C launcher"))
 
     @property
     def catalog_path(self) -> Path:

@@ -12,7 +12,6 @@ import math
 import re
 import shutil
 import subprocess
-import sys
 import sysconfig
 import time
 import zipfile
@@ -195,13 +194,13 @@ def test_fmi_rule_violations_return_fmi2error_and_the_instance_goes_on(fmus, unz
     assert math.isfinite(results["output"])
 
 
-SIMULATE_RUN = r'''
+SIMULATE_RUN = HARNESS + r'''
 import math, sys
 from fmpy import simulate_fmu
 result = simulate_fmu(PAYLOAD["fmu"], stop_time=0.2, step_size=1e-3, output_interval=1e-2)
 names = [n for n in result.dtype.names if n != "time"]
 emit({"time": float(result["time"][-1]), "finite": all(math.isfinite(float(result[n][-1])) for n in names),
-      "outputs": len(names), "cosim": sys.modules["cosim"].__file__})
+      "outputs": len(names), "cosim": running_cosim()})
 '''
 
 
@@ -209,4 +208,4 @@ emit({"time": float(result["time"][-1]), "finite": all(math.isfinite(float(resul
 def test_fmpy_simulate_fmu_in_a_fresh_interpreter(fmus, name):
     result = run_isolated(SIMULATE_RUN, {"fmu": str(fmus[name])})
     assert result["time"] == pytest.approx(0.2) and result["finite"] and result["outputs"] > 0
-    assert "/resources/cosim/" in result["cosim"] and sys.modules["cosim"].__file__ not in result["cosim"]
+    assert "/resources/cosim_" in result["cosim"]                 # the FMU's own, renamed copy
