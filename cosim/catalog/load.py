@@ -1,12 +1,16 @@
-"""Load the motor catalog (TOML, unit-suffixed keys) into SI ``MotorParams``.
+"""Load the motor catalog (TOML, unit-suffixed keys) into SI ``MotorParams`` and ``Datasheet``.
 
-This is the only place where catalog units are converted: g.cm2 -> kg.m2, mN.m -> N.m.
+This is the only place where catalog units are converted: g.cm2 -> kg.m2, mN.m -> N.m,
+deg C -> K. ``load_catalog`` gives the paper's Table 1 values (what the paper scenario runs);
+``load_datasheets`` the datasheet values of the identified parts, each with its provenance;
+``sizing_motors`` the Table 1 motors completed from the datasheet where Table 1 is silent.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from cosim.physics.errors import CosimError
@@ -21,28 +25,162 @@ CATALOG_PATH = Path(__file__).with_name("motors.toml")
 PAPER_MOTOR = "FAULHABER_3890_CR"   # the motor of the paper's Section 4
 REQUIRED = ("mass_kg", "stall_torque_Nm", "no_load_speed_rad_s", "voltage_V")
 OPTIONAL = ("stall_current_A", "rotor_inertia_gcm2", "friction_torque_mNm")
+TEXT = ("model", "source")
 GCM2 = 1e-7   # [kg.m2 per g.cm2]
 MNM = 1e-3    # [N.m per mN.m]
+ZERO_CELSIUS = 273.15   # [K]
+REFERENCES = "_references"
+
+#: Datasheet keys: catalog key -> (SI name, SI unit, conversion to SI).
+DATASHEET_FIELDS = {
+    "nominal_voltage_V": ("U_nom", "V", float),
+    "terminal_resistance_ohm": ("R", "Ohm", float),
+    "inductance_H": ("L", "H", float),
+    "torque_constant_Nm_per_A": ("k_M", "N.m/A", float),
+    "back_emf_constant_V_s_per_rad": ("k_E", "V.s/rad", float),
+    "no_load_speed_rad_s": ("omega_no_load", "rad/s", float),
+    "no_load_current_A": ("I_no_load", "A", float),
+    "stall_torque_Nm": ("tau_stall", "N.m", float),
+    "stall_current_A": ("I_stall", "A", float),
+    "friction_torque_Nm": ("tau_friction", "N.m", float),
+    "rotor_inertia_kg_m2": ("J_rotor", "kg.m2", float),
+    "mechanical_time_constant_s": ("tau_mech", "s", float),
+    "thermal_resistance_winding_housing_K_per_W": ("R_th1", "K/W", float),
+    "thermal_resistance_housing_ambient_K_per_W": ("R_th2", "K/W", float),
+    "thermal_time_constant_winding_s": ("tau_w1", "s", float),
+    "thermal_time_constant_motor_s": ("tau_w2", "s", float),
+    "max_winding_temperature_C": ("T_winding_max", "K", lambda c: c + ZERO_CELSIUS),
+    "continuous_current_A": ("I_cont", "A", float),
+    "continuous_torque_Nm": ("tau_cont", "N.m", float),
+    "max_speed_rad_s": ("omega_max_speed", "rad/s", float),
+    "max_continuous_speed_rad_s": ("omega_max_cont", "rad/s", float),
+    "rated_speed_rad_s": ("omega_rated", "rad/s", float),
+    "mass_kg": ("mass", "kg", float),
+    "phase_to_phase_resistance_ohm": ("R_phase_phase", "Ohm", float),
+    "phase_to_phase_inductance_H": ("L_phase_phase", "H", float),
+    "d_axis_inductance_H": ("L_d", "H", float),
+    "q_axis_inductance_H": ("L_q", "H", float),
+    "pole_pairs": ("pole_pairs", "1", float),
+    "pm_flux_linkage_V_s": ("psi_PM", "V.s", float),
+    "torque_constant_dq_peak_Nm_per_A": ("k_M_dq_peak", "N.m/A", float),
+}
+DATASHEET_TEXT = ("part", "identification", "conflicts")
+VALUE_KEYS = {"value", "source", "derived", "applies_to"}
 
 
 class CatalogError(CosimError, ValueError):
     """A catalog entry is missing, misnamed or out of range; lists every problem found."""
 
 
-def _checked(name: str, entry: dict) -> list[str]:
+@dataclass(frozen=True)
+class DatasheetValue:
+    """One datasheet value in SI with its provenance.
+
+    ``source``: where it was read ("<REFERENCE>: where"), or None for a ``derived`` one (the
+    formula). ``applies_to``: set when the value belongs to another part (a sibling winding).
+    """
+
+    key: str
+    value: float        # [SI unit of DATASHEET_FIELDS]
+    unit: str
+    source: str | None
+    derived: str | None
+    applies_to: str | None
+
+    @property
+    def provenance(self) -> str:
+        """'datasheet', 'derived' or 'other part'."""
+        return "other part" if self.applies_to else ("derived" if self.derived else "datasheet")
+
+
+@dataclass(frozen=True)
+class Datasheet:
+    """The datasheet of the part identified for a catalog motor (values keyed by SI name)."""
+
+    part: str = ""
+    identification: str = ""
+    conflicts: str = ""
+    not_found: tuple[str, ...] = ()
+    values: dict[str, DatasheetValue] = field(default_factory=dict)
+
+    def get(self, name: str) -> float | None:
+        """SI value ``name`` of this part (derived included), None when absent or of another part."""
+        entry = self.values.get(name)
+        return None if entry is None or entry.applies_to else entry.value
+
+    def describe(self, name: str) -> str | None:
+        """'<value> <unit> (<provenance>: <source or formula>)' of ``name``, None when absent."""
+        entry = self.values.get(name)
+        if entry is None:
+            return None
+        how = entry.derived if entry.derived else entry.source
+        other = f", of {entry.applies_to}" if entry.applies_to else ""
+        return f"{entry.value:.4g} {entry.unit} ({entry.provenance}: {how}{other})"
+
+
+def _number_problem(where: str, key: str, value, zero_ok: bool = False) -> str | None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return f"{where}: {key} = {value!r} is not a number"
+    if value < 0 or (value == 0 and not zero_ok):
+        return f"{where}: {key} = {value!r} must be positive"
+    return None
+
+
+def _checked_datasheet(name: str, sheet, references: dict) -> list[str]:
+    where = f"motor {name!r} datasheet"
+    if not isinstance(sheet, dict):
+        return [f"{where} must be a table"]
+    problems = []
+    for key, item in sheet.items():
+        if key in DATASHEET_TEXT:
+            if not isinstance(item, str):
+                problems.append(f"{where}: {key} = {item!r} must be text")
+            continue
+        if key == "not_found":
+            if not isinstance(item, list) or not all(isinstance(s, str) for s in item):
+                problems.append(f"{where}: not_found must be a list of text")
+            continue
+        if key not in DATASHEET_FIELDS:
+            problems.append(f"{where}: unknown field {key}")
+            continue
+        if not isinstance(item, dict):
+            problems.append(f"{where}: {key} must be {{value = ..., source = ...}} or {{value = ..., derived = ...}}")
+            continue
+        problems += [f"{where}: {key}: unknown key {k}" for k in sorted(set(item) - VALUE_KEYS)]
+        if "value" not in item:
+            problems.append(f"{where}: {key}: missing value")
+        else:
+            problem = _number_problem(where, key, item["value"])
+            problems += [problem] if problem else []
+        if ("source" in item) == ("derived" in item):
+            problems.append(f"{where}: {key}: give exactly one of source (read) or derived (formula)")
+        for text in ("source", "derived", "applies_to"):
+            if text in item and not isinstance(item[text], str):
+                problems.append(f"{where}: {key}: {text} = {item[text]!r} must be text")
+        reference = str(item.get("source", "")).split(":")[0].split(" ")[0]
+        if "source" in item and reference not in references:
+            problems.append(f"{where}: {key}: source {item['source']!r} names no entry of [{REFERENCES}] "
+                            f"(known: {', '.join(references) or 'none'})")
+    return problems
+
+
+def _checked(name: str, entry, references: dict) -> list[str]:
+    if not isinstance(entry, dict):
+        return [f"motor {name!r} must be a table"]
     problems = [f"motor {name!r}: missing {key}" for key in REQUIRED if key not in entry]
-    unknown = set(entry) - set(REQUIRED) - set(OPTIONAL) - {"model", "source", "gearmotor"}
+    unknown = set(entry) - set(REQUIRED) - set(OPTIONAL) - set(TEXT) - {"gearmotor", "datasheet"}
     problems += [f"motor {name!r}: unknown field {key}" for key in sorted(unknown)]
     if not isinstance(entry.get("gearmotor", False), bool):
         problems.append(f"motor {name!r}: gearmotor = {entry['gearmotor']!r} must be true or false")
     for key in REQUIRED + OPTIONAL:
-        value = entry.get(key)
-        if value is None:
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            problems.append(f"motor {name!r}: {key} = {value!r} is not a number")
-        elif value < 0 or (value == 0 and key != "friction_torque_mNm"):
-            problems.append(f"motor {name!r}: {key} = {value!r} must be positive")
+        if entry.get(key) is not None:
+            problem = _number_problem(f"motor {name!r}", key, entry[key], zero_ok=key == "friction_torque_mNm")
+            problems += [problem] if problem else []
+    source = str(entry.get("source", "")).split(":")[0]
+    if "source" in entry and references and source not in references:
+        problems.append(f"motor {name!r}: source {entry['source']!r} names no entry of [{REFERENCES}]")
+    if "datasheet" in entry:
+        problems += _checked_datasheet(name, entry["datasheet"], references)
     return problems
 
 
@@ -64,6 +202,17 @@ def _to_si(name: str, entry: dict) -> MotorParams:
     )
 
 
+def _datasheet_to_si(sheet: dict) -> Datasheet:
+    values = {}
+    for key, item in sheet.items():
+        if key not in DATASHEET_FIELDS:
+            continue
+        si_name, unit, to_si = DATASHEET_FIELDS[key]
+        values[si_name] = DatasheetValue(key, float(to_si(item["value"])), unit, item.get("source"),
+                                         item.get("derived"), item.get("applies_to"))
+    return Datasheet(*(sheet.get(k, "") for k in DATASHEET_TEXT), tuple(sheet.get("not_found", ())), values)
+
+
 def read_toml(path: str | Path, what: str, error: type[Exception]) -> dict:
     """The parsed TOML file ``path``; a missing or malformed file raises ``error`` naming ``what``."""
     try:
@@ -74,18 +223,54 @@ def read_toml(path: str | Path, what: str, error: type[Exception]) -> dict:
         raise error(f"{what} {path} is not valid TOML: {err}") from None
 
 
-def load_catalog(path: str | Path = CATALOG_PATH) -> dict[str, MotorParams]:
-    """All motors of a catalog file, by name, in SI. Raises CatalogError listing every problem."""
-    path = Path(path)
+def _read_checked(path: Path) -> dict:
+    """The catalog's motor tables (``_references`` removed), after checking every entry."""
     data = read_toml(path, "motor catalog", CatalogError)
-    problems = [p for name, entry in data.items() for p in _checked(name, entry)]
+    references = data.pop(REFERENCES, {})
+    problems = [] if isinstance(references, dict) else [f"[{REFERENCES}] must be a table"]
+    problems += [p for name, entry in data.items() for p in _checked(name, entry, references or {})]
     if problems:
         raise CatalogError(f"{path}: " + "; ".join(problems))
-    return {name: _to_si(name, entry) for name, entry in data.items()}
+    return data
+
+
+def load_catalog(path: str | Path = CATALOG_PATH) -> dict[str, MotorParams]:
+    """All motors of a catalog file, by name, in SI: the paper's Table 1 values (and Section 4's).
+
+    Raises CatalogError listing every problem of the file.
+    """
+    return {name: _to_si(name, entry) for name, entry in _read_checked(Path(path)).items()}
+
+
+def load_datasheets(path: str | Path = CATALOG_PATH) -> dict[str, Datasheet]:
+    """The datasheet of every motor of a catalog file, by name (empty for a motor without one)."""
+    return {name: _datasheet_to_si(entry.get("datasheet", {})) for name, entry in _read_checked(Path(path)).items()}
+
+
+def completed_motor(motor: MotorParams, sheet: Datasheet) -> tuple[MotorParams, list[str]]:
+    """``motor`` with what Table 1 lacks taken from the datasheet, and a note per value taken.
+
+    Stall current tau_stall / k_M (the current the drive model computes is then tau_m / k_M),
+    rotor inertia, and viscous friction c_f = friction torque / Table 1 no-load speed (the
+    paper's reading of its 10 mN.m). Values Table 1 has are kept: they drive the simulation.
+    """
+    changes, notes = {}, []
+    k_M = sheet.get("k_M")
+    if motor.I_stall is None and k_M is not None:
+        changes["I_stall"] = motor.tau_stall / k_M
+        notes.append(f"current from the datasheet torque constant: I_stall = tau_stall / k_M = "
+                     f"{changes['I_stall']:.4g} A, k_M {sheet.describe('k_M')}")
+    if motor.J_rotor is None and sheet.get("J_rotor") is not None:
+        changes["J_rotor"] = sheet.get("J_rotor")
+        notes.append(f"rotor inertia {sheet.describe('J_rotor')}")
+    if motor.c_f is None and sheet.get("tau_friction") is not None:
+        changes["c_f"] = sheet.get("tau_friction") / motor.omega_max
+        notes.append(f"friction {sheet.describe('tau_friction')}, read as viscous at the no-load speed")
+    return replace(motor, **changes), notes
 
 
 def load_motor(name: str, path: str | Path = CATALOG_PATH) -> MotorParams:
-    """One motor by catalog name, in SI."""
+    """One motor by catalog name, in SI (Table 1 values)."""
     catalog = load_catalog(path)
     if name not in catalog:
         raise CatalogError(f"no motor {name!r} in {path}; known: {', '.join(catalog)}")

@@ -74,3 +74,60 @@ def test_missing_file_and_unknown_motor(tmp_path):
         load_catalog(tmp_path / "nope.toml")
     with pytest.raises(CatalogError, match="no motor 'X'"):
         load_motor("X")
+
+
+def test_datasheet_values_carry_their_provenance():
+    from cosim.catalog.load import load_datasheets
+    sheet = load_datasheets()["FAULHABER_3890_CR"]
+    assert sheet.part == "FAULHABER 3890 H 018 CR"
+    assert sheet.get("R") == 0.21 and sheet.values["R"].provenance == "datasheet"
+    assert sheet.values["R"].source.startswith("MGDB_FH:")
+    assert sheet.values["I_stall"].provenance == "derived" and sheet.values["I_stall"].derived == "U_nom / R"
+    # both stall currents are kept: the paper's 79 A drives the model, the datasheet's U/R is 85.7 A
+    assert load_motor("FAULHABER_3890_CR").I_stall == 79.0 and sheet.get("I_stall") == pytest.approx(85.714)
+    assert sheet.get("T_winding_max") is None and "max winding temperature" in sheet.not_found
+
+
+def test_values_of_another_part_are_never_used():
+    from cosim.catalog.load import load_datasheets
+    sheet = load_datasheets()["MAXON"]
+    assert sheet.values["R_th1"].provenance == "other part" and sheet.get("R_th1") is None
+    assert sheet.get("T_winding_max") == pytest.approx(155.0 + 273.15)      # deg C -> K in the loader
+
+
+def test_datasheet_problems_are_all_listed(tmp_path):
+    path = write(tmp_path, """
+[_references]
+SHEET = "a sheet"
+
+[m]
+mass_kg = 1
+stall_torque_Nm = 1
+no_load_speed_rad_s = 100
+voltage_V = 12
+
+[m.datasheet]
+terminal_resistance_ohm = {value = 0.2}
+torque_constant_Nm_per_A = {value = 0.02, source = "ELSEWHERE: p. 3"}
+stall_current_A = {value = -5, derived = "U/R", source = "SHEET: p. 1"}
+colour = {value = 1, source = "SHEET"}
+""")
+    with pytest.raises(CatalogError) as err:
+        load_catalog(path)
+    message = str(err.value)
+    for fragment in ("terminal_resistance_ohm: give exactly one of source (read) or derived (formula)",
+                     "source 'ELSEWHERE: p. 3' names no entry of [_references]",
+                     "stall_current_A = -5 must be positive", "unknown field colour"):
+        assert fragment in message
+
+
+def test_completed_motor_takes_only_what_table1_lacks():
+    from cosim.catalog.load import completed_motor, load_datasheets
+    sheets = load_datasheets()
+    paper, notes = completed_motor(load_motor("FAULHABER_3890_CR"), sheets["FAULHABER_3890_CR"])
+    assert paper == load_motor("FAULHABER_3890_CR") and notes == []
+    small, notes = completed_motor(load_motor("FAULHABER_3272_CR"), sheets["FAULHABER_3272_CR"])
+    assert small.I_stall == pytest.approx(1.2 / 0.0208) and small.J_rotor == 6.7e-6
+    assert small.tau_stall == 1.2 and len(notes) == 3
+    unknown, notes = completed_motor(load_motor("BOSCH_F006B20092"), sheets["BOSCH_F006B20092"])
+    assert unknown == load_motor("BOSCH_F006B20092") and notes == []
