@@ -1,16 +1,23 @@
-"""The paper's Section 4 scenario (data) and its readings: how the 12.64 N.m disturbance is applied."""
+"""The paper's Section 4 scenario (data), its readings of the 12.64 N.m disturbance, and the sizing
+cases: a misalignment of the paper's size applied four ways in any direction, at the mass
+properties of ignition or burnout."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
 from cosim.catalog.load import CATALOG_PATH, PAPER_MOTOR, load_motor
-from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, Scenario, SpacecraftParams
+from cosim.physics.mass_properties import after_burn, propellant_burned
+from cosim.physics.params import PAPER_DISTURBANCE_TORQUE, Scenario, SolidMotorParams, SpacecraftParams
 from cosim.physics.spacecraft import offset_disturbance
 
 MISALIGNMENT = 0.04          # [m]
 READINGS = ("couple-x", "couple-y", "offset-x", "offset-y", "thrust-offset-x", "thrust-offset-y")
+#: How a misalignment is applied (``misalignment``); "none" applies nothing.
+DISTURBANCES = ("couple", "body", "thrust-point", "thrust-angle")
+CORNERS = ("ignition", "burnout")
 
 
 def disturbance_geometry(reading: str, sc: SpacecraftParams) -> SpacecraftParams:
@@ -80,3 +87,46 @@ def reading_description(scenario: Scenario, reading: str) -> dict:
         "beta_ddot_m": "Table 2's 'u_m (rad/s^2)' read as max |beta_ddot|",
         "thrust": "constant over the burn; the run ends at T_b",
     }
+
+
+def misalignment(sc: SpacecraftParams, kind: str, angle_deg: float,
+                 magnitude: float = MISALIGNMENT) -> SpacecraftParams:
+    """``sc`` with a misalignment that puts the thrust line ``magnitude`` [m] from the system C.M.,
+    in direction ``angle_deg`` of body x-y (0 = +x_s; at 90 deg every kind gives +12.64 N.m about x
+    for the paper's 4 cm):
+
+    body: body C.M. offset (x_s, y_s) = magnitude m_total / m_s (cos, sin);
+    thrust-point: the thrust point magnitude (cos, sin, 0) off the nozzle C.M. (loads the gimbal);
+    thrust-angle: the thrust line tilted at the nozzle C.M. by asin(magnitude / L), L the distance
+      from the nozzle C.M. to the system C.M., towards nozzle (cos, sin): a hinge torque too;
+    couple: the torque Eq 9 gives for that body offset, as a pure couple (the paper's D); none.
+    """
+    if kind not in (*DISTURBANCES, "none"):
+        raise ValueError(f"unknown disturbance {kind!r}; choose one of {', '.join(DISTURBANCES)} or none")
+    angle = math.radians(angle_deg)
+    cos_a, sin_a = math.cos(angle), math.sin(angle)
+    sc = replace(sc, tau_couple_B=(0.0, 0.0, 0.0))
+    if kind in ("body", "couple"):
+        offset = magnitude * sc.m_total / sc.m_s
+        body = replace(sc, x_s=offset * cos_a, y_s=offset * sin_a)
+        return body if kind == "body" else replace(sc, tau_couple_B=(*offset_disturbance(body), 0.0))
+    if kind == "thrust-point":
+        return replace(sc, rho_nT=(magnitude * cos_a, magnitude * sin_a, 0.0))
+    if kind == "thrust-angle":
+        lever = (sc.z_s + sc.z_n) * sc.m_s / sc.m_total     # nozzle C.M. to system C.M. [m]
+        if not magnitude < lever:
+            raise ValueError(f"misalignment {magnitude} m must be below the lever {lever:.3g} m for an angle error")
+        tilt = magnitude / lever                             # sin of the angle error
+        return replace(sc, thrust_dir_xy=(tilt * cos_a, tilt * sin_a))
+    return sc
+
+
+def mass_corner(sc: SpacecraftParams, corner: str, T_b: float, srm: SolidMotorParams | None = None) -> SpacecraftParams:
+    """``sc`` at ignition (as given) or at burnout: the propellant F_T T_b / (Isp g0) burned
+    (``cosim.physics.mass_properties.after_burn``)."""
+    if corner not in CORNERS:
+        raise ValueError(f"unknown mass corner {corner!r}; choose one of {', '.join(CORNERS)}")
+    if corner == "ignition":
+        return sc
+    srm = srm or SolidMotorParams()
+    return after_burn(sc, propellant_burned(sc.F_T, T_b, srm.Isp), srm)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
-from cosim.catalog.load import CATALOG_PATH, load_catalog
-from cosim.catalog.scenarios import READINGS
+from cosim.catalog.load import CATALOG_PATH, ZERO_CELSIUS, load_catalog, load_datasheets
+from cosim.catalog.scenarios import CORNERS, DISTURBANCES
 from cosim.cli.common import UsageError, json_safe
 from cosim.sizing.design import METHODS
 from cosim.sizing.engines import ENGINES
@@ -23,33 +23,44 @@ def _gears(text: str) -> list[float]:
 
 
 def cmd_size(args) -> int:
-    from cosim.sizing.cases import paper_burn, size
+    from cosim.sizing.assessment import Conditions
+    from cosim.sizing.cases import SizingCase, paper_burn, size
     from cosim.sizing.report import table, write_report
 
-    catalog = load_catalog(args.catalog or CATALOG_PATH)
+    catalog_path = args.catalog or CATALOG_PATH
+    catalog, sheets = load_catalog(catalog_path), load_datasheets(catalog_path)
     names = list(catalog) if args.motors == ["all"] else args.motors
     unknown = [n for n in names if n not in catalog]
     if unknown:
-        raise UsageError(f"--motors: no motor {', '.join(map(repr, unknown))} in {args.catalog or CATALOG_PATH}; "
+        raise UsageError(f"--motors: no motor {', '.join(map(repr, unknown))} in {catalog_path}; "
                          f"known: {', '.join(catalog)}")
     if args.burn_time is not None and not args.burn_time > 0:
         raise UsageError(f"--burn-time {args.burn_time} s must be > 0")
+    if args.current_limit is not None and not args.current_limit > 0:
+        raise UsageError(f"--current-limit {args.current_limit} A must be > 0")
+    if args.ambient <= -ZERO_CELSIUS:
+        raise UsageError(f"--ambient {args.ambient} C is below absolute zero")
+    if args.winding_limit is not None and not args.winding_limit > args.ambient:
+        raise UsageError(f"--winding-limit {args.winding_limit} C must be above --ambient {args.ambient} C")
     gears = _gears(args.gear)
+    case = SizingCase(args.disturbance, args.direction, args.corner, args.burn_time, args.design)
+    conditions = Conditions(args.current_limit, args.ambient + ZERO_CELSIUS,
+                            None if args.winding_limit is None else args.winding_limit + ZERO_CELSIUS)
 
     def progress(run):
         if not args.json:
             r = run.result
-            print(f"  {r['motor']} N_g = {r['gear_ratio']:g}: {r['verdict']} ({r['elapsed_s']:.1f} s)",
-                  file=sys.stderr)
+            print(f"  {r['motor']} N_g = {r['gear_ratio']:g}: {r['verdict']} at {r['direction_deg']:g} deg "
+                  f"({r['elapsed_s']:.1f} s)", file=sys.stderr)
 
-    runs = size([catalog[n] for n in names], gears, args.engine, args.disturbance, args.burn_time,
-                args.design, progress)
+    runs = size([catalog[n] for n in names], gears, sheets, case, conditions, args.engine, progress)
     results = [json_safe(r.result) for r in runs]
     written = []
     if args.report:
-        settings = {"engine": args.engine, "disturbance": args.disturbance, "method": args.design,
-                    "burn_time": paper_burn(args.disturbance, args.burn_time).T_b}
-        written = write_report(runs, args.report, catalog, settings)
+        settings = {"engine": args.engine, "disturbance": args.disturbance, "direction": args.direction,
+                    "corner": args.corner, "method": args.design, "current_limit": args.current_limit,
+                    "ambient": args.ambient, "burn_time": paper_burn(burn_time=args.burn_time).T_b}
+        written = write_report(runs, args.report, catalog, sheets, settings)
     if args.json:
         print(json.dumps(results, indent=2))
     else:
@@ -86,14 +97,27 @@ def register(subparsers) -> None:
     size.add_argument("--gear", default="5,10,20", help="comma-separated gear ratios (default: 5,10,20)")
     size.add_argument("--engine", choices=ENGINES, default="reference",
                       help="monolithic reference (default, ~3 s per run) or FMU co-simulation (~20 s)")
-    size.add_argument("--disturbance", choices=READINGS, default="couple-x",
-                      help="how the paper's 12.64 N m disturbance is applied (default: couple-x)")
+    size.add_argument("--disturbance", choices=DISTURBANCES, default="couple",
+                      help="how the paper's 4 cm misalignment is applied: pure couple (default), body C.M. "
+                           "offset, thrust-point offset or thrust-line angle error at the nozzle")
+    size.add_argument("--direction", type=float, metavar="DEG",
+                      help="direction of the misalignment in body x-y [deg, 0 = +x]; default: the worst of "
+                           "0, 30, ..., 150 per motor and gear")
+    size.add_argument("--corner", choices=CORNERS, default="ignition",
+                      help="mass properties at ignition (default) or at burnout")
+    size.add_argument("--current-limit", type=float, metavar="A",
+                      help="the drive's current limit [A]; without it the peak current is unchecked")
+    size.add_argument("--ambient", type=float, default=25.0, metavar="C",
+                      help="ambient temperature of the motor housing [deg C] (default 25)")
+    size.add_argument("--winding-limit", type=float, metavar="C",
+                      help="allowed winding temperature [deg C] for motors whose datasheet gives none")
     size.add_argument("--catalog", metavar="PATH", help="motor catalog TOML (default: the shipped one)")
     size.add_argument("--design", choices=METHODS, default="place",
                       help="gain design: pole placement at the paper's poles (default) or LQR")
     size.add_argument("--burn-time", type=float, metavar="S", help="shorten the burn [s] (thrust unchanged)")
     size.add_argument("--json", action="store_true", help="print a JSON list, one object per motor and gear")
-    size.add_argument("--report", metavar="DIR", help="write report.md, margins.png and torque-speed PNGs")
+    size.add_argument("--report", metavar="DIR",
+                      help="write report.md, margins.png, torque-speed and winding-temperature PNGs")
     size.set_defaults(func=cmd_size)
 
     sweep = subparsers.add_parser("sweep", help="run a grid / Monte Carlo study (TOML) on dask.distributed")

@@ -65,7 +65,11 @@ def armature_resistance(motor: MotorParams) -> float | None:
     return None if motor.I_stall is None else motor.V_max / motor.I_stall
 
 
-def copper_loss(current, motor: MotorParams):
-    """Armature copper loss R I^2 [W] at current [A] (float or array), None without a stall current."""
-    resistance = armature_resistance(motor)
+def copper_loss(current, motor: MotorParams, resistance: float | None = None):
+    """Armature copper loss R I^2 [W] at current [A] (float or array).
+
+    R is ``resistance`` [Ohm] when given (e.g. a datasheet terminal resistance), else
+    ``armature_resistance(motor)``; None when neither is known.
+    """
+    resistance = armature_resistance(motor) if resistance is None else resistance
     return None if resistance is None else resistance * current ** 2

@@ -84,9 +84,11 @@ def numerical_linear_model(sc: SpacecraftParams, motor: MotorParams, N_g: float,
                            step: float = 1e-6) -> LinearModel:
     """A, B and the couple columns D_x, D_y of the nonlinear model, by central differences.
 
-    ``sc`` must have no C.M. offset, couple or thrust-point offset (else X = 0 is no equilibrium).
+    The C.M. offset, couple, thrust-point offset and thrust angle error of ``sc`` are removed (else
+    X = 0 is no equilibrium).
     """
-    base = replace(sc, x_s=0.0, y_s=0.0, rho_nT=(0.0, 0.0, 0.0), tau_couple_B=(0.0, 0.0, 0.0))
+    base = replace(sc, x_s=0.0, y_s=0.0, rho_nT=(0.0, 0.0, 0.0), thrust_dir_xy=(0.0, 0.0),
+                   tau_couple_B=(0.0, 0.0, 0.0))
 
     def rates(X, V=0.0, params=base):
         return nonlinear_rates(X, V, params, motor, N_g, spin)

@@ -5,7 +5,8 @@ rho_so = [x_s, y_s, -z_s] is the vector from the body C.M. to the gimbal pivot o
 rho_no = [0, 0, z_n] is the vector from the nozzle C.M. to the pivot (nozzle frame), so the
 nozzle C.M. sits z_n behind the pivot and the thrust F_T = [0, 0, F_T] (nozzle frame) pushes
 towards +z_s. rho_nT (nozzle frame) is the thrust point relative to the nozzle C.M.; the paper
-takes it as zero.
+takes it as zero. thrust_dir_xy tilts the thrust from nozzle +z (a thrust-line angle error); the
+paper's is zero.
 """
 
 from __future__ import annotations
@@ -64,6 +65,10 @@ class SpacecraftParams:
     rho_nT: tuple[float, float, float] = quantity(
         (0.0, 0.0, 0.0), "m", tuple(f"thrust point from the nozzle C.M., nozzle {a}" for a in "xyz"),
         ("rho_nT_x", "rho_nT_y", "rho_nT_z"))
+    thrust_dir_xy: tuple[float, float] = quantity(
+        (0.0, 0.0), "1", tuple(f"thrust direction, nozzle {a} component of its unit vector (thrust-line angle "
+                               "error; z = sqrt(1 - x^2 - y^2))" for a in "xy"),
+        ("thrust_dir_x", "thrust_dir_y"))
     tau_couple_B: tuple[float, float, float] = quantity(
         (0.0, 0.0, 0.0), "N.m", tuple(f"external couple on the body, body {a}" for a in "xyz"),
         ("tau_couple_x", "tau_couple_y", "tau_couple_z"))
@@ -99,6 +104,8 @@ class SpacecraftParams:
         for name in ("z_s", "z_n", "F_T", "J_drive"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} = {getattr(self, name)!r} must be >= 0")
+        if not sum(c * c for c in self.thrust_dir_xy) < 1.0:
+            problems.append(f"thrust_dir_xy = {self.thrust_dir_xy!r} must have x^2 + y^2 < 1")
         if problems:
             raise ParameterError("invalid spacecraft parameters: " + "; ".join(problems))
         for body, axial, transverse in (("body", self.I_s1, self.I_s2), ("nozzle", self.I_n1, self.I_n2)):
@@ -108,6 +115,22 @@ class SpacecraftParams:
                 if strict:
                     raise ParameterError(message)
                 warnings.warn(message, InertiaTriangleWarning, stacklevel=2)
+
+
+@dataclass(frozen=True)
+class SolidMotorParams:
+    """The spacecraft's solid rocket motor, for the mass properties at burnout (not in the paper).
+
+    The propellant burned is F_T T_b / (Isp g0); it is taken as a solid sphere of propellant on the
+    spin axis, ``grain_offset`` aft of the body C.M. (towards the pivot), so that burning it moves
+    the body C.M. forward and lowers its inertia. Isp is the issue's 285 s; the density is that
+    of an AP/HTPB composite; the offset puts the grain's centre one grain radius and a case
+    wall ahead of the pivot (0.75 m aft of the body C.M.).
+    """
+
+    Isp: float = quantity(285.0, "s", "specific impulse")
+    propellant_density: float = quantity(1800.0, "kg/m3", "propellant density")
+    grain_offset: float = quantity(0.65, "m", "propellant C.M. aft of the body C.M. along -z_s")
 
 
 @dataclass(frozen=True)

@@ -97,23 +97,38 @@ class Geometry(NamedTuple):
     r: Vec               # [m] body C.M. -> nozzle C.M.
     F: Vec               # [N] thrust
     rho_T: Vec           # [m] nozzle C.M. -> thrust point
-    thrust_axis: Vec     # [-] unit vector of the thrust, body components
+    thrust_axis: Vec     # [-] unit vector of the thrust, body components (nozzle +z unless tilted)
 
 
 def geometry(beta: float, p: SpacecraftParams) -> Geometry:
     """Eq 8 geometry at gimbal angle ``beta`` [rad], in body components (dcm_BG = rot_x(beta))."""
     c, s = math.cos(beta), math.sin(beta)
-    thrust_axis = (0.0, -s, c)                           # nozzle z axis, rot_x(beta)[:, 2]
+    nozzle_axis = (0.0, -s, c)                           # nozzle z axis, rot_x(beta)[:, 2]
     a, b = p.I_n2, p.I_n1                                # rot_x(beta) diag(a, a, b) rot_x(beta)^T
     I_n = ((a, 0.0, 0.0), (0.0, a * c * c + b * s * s, (a - b) * c * s),
            (0.0, (a - b) * c * s, a * s * s + b * c * c))
     I_s = ((p.I_s2, 0.0, 0.0), (0.0, p.I_s2, 0.0), (0.0, 0.0, p.I_s1))
     rho_so = (p.x_s, p.y_s, -p.z_s)
-    pivot_to_nozzle_cm = _scale(-p.z_n, thrust_axis)
+    pivot_to_nozzle_cm = _scale(-p.z_n, nozzle_axis)
     tx, ty, tz = p.rho_nT
     rho_T = (tx, c * ty - s * tz, s * ty + c * tz)       # rot_x(beta) @ rho_nT
+    thrust_axis = _rotated_x(thrust_direction_n(p), c, s)
     return Geometry(I_s, I_n, rho_so, pivot_to_nozzle_cm, _sum(rho_so, pivot_to_nozzle_cm),
                     _scale(p.F_T, thrust_axis), rho_T, thrust_axis)
+
+
+def _rotated_x(v: Vec, c: float, s: float) -> Vec:
+    """rot_x(beta) @ v with c = cos(beta), s = sin(beta)."""
+    return (v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
+
+
+def thrust_direction_n(p: SpacecraftParams) -> Vec:
+    """Unit vector of the thrust in the nozzle frame: (x, y, sqrt(1 - x^2 - y^2)), x, y = thrust_dir_xy.
+
+    (0, 0, 1), nozzle +z, without a thrust-line angle error (the paper's Eq 8).
+    """
+    x, y = p.thrust_dir_xy
+    return (x, y, math.sqrt(1.0 - x * x - y * y))
 
 
 def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, tau_rw_B: Vec,
@@ -209,12 +224,14 @@ def outputs(x: np.ndarray) -> SpacecraftOutputs:
 
 
 def offset_disturbance(p: SpacecraftParams) -> tuple[float, float]:
-    """Eq 9 plus the thrust-point offset: (tau_dx, tau_dy) [N.m] at beta = 0, plus the couple.
+    """Eq 9 plus the thrust-point offset and angle error: (tau_dx, tau_dy) [N.m] at beta = 0, plus the couple.
 
-    Eq 9: tau_dx = F_T M y_s / m_n, tau_dy = -F_T M x_s / m_n. A thrust point rho_nT adds
-    rho_nT x F. This is the constant torque the paper's D(t) and Eq 12 assume; a real C.M. offset
-    also makes the spin axis non-principal, a spin-induced torque Eq 9 leaves out (docs/physics.md).
+    The thrust's torque about the system C.M., ((M/m_n) r + rho_T) x F (module docstring). With
+    the thrust along nozzle +z this is Eq 9, tau_dx = F_T M y_s / m_n, tau_dy = -F_T M x_s / m_n,
+    plus rho_nT x F. This is the constant torque the paper's D(t) and Eq 12 assume; a real C.M.
+    offset also makes the spin axis non-principal, a spin-induced torque Eq 9 leaves out
+    (docs/physics.md).
     """
-    tx, ty, _ = p.rho_nT
-    return (p.F_T * p.M * p.y_s / p.m_n + ty * p.F_T + p.tau_couple_B[0],
-            -p.F_T * p.M * p.x_s / p.m_n - tx * p.F_T + p.tau_couple_B[1])
+    g = geometry(0.0, p)
+    torque = _cross(_sum(_scale(p.M / p.m_n, g.r), g.rho_T), g.F)
+    return (torque[0] + p.tau_couple_B[0], torque[1] + p.tau_couple_B[1])

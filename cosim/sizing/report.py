@@ -1,4 +1,4 @@
-"""The sizing report: a text table, the margins and torque-speed plots, report.md."""
+"""The sizing report: a text table, the recommendation, torque-speed, temperature and margin plots, report.md."""
 
 from __future__ import annotations
 
@@ -6,35 +6,65 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.catalog.load import ZERO_CELSIUS, Datasheet, completed_motor
 from cosim.physics.gimbal_motor import motor_torque
 from cosim.physics.params import MotorParams
-from cosim.sizing.assessment import DIVERGENCE_DEG, QUANTITIES, SATURATION_FRACTION, SATURATION_LIMIT_S
+from cosim.sizing.assessment import CHECKS, DIVERGENCE_DEG, SATURATION_FRACTION, SATURATION_LIMIT_S
 from cosim.sizing.cases import SizingRun
+
+SHORT = {"stall_torque": "tau_em", "voltage_line": "V line", "current_limit": "I peak", "rms_current": "I rms",
+         "winding_temperature": "T winding"}
 
 
 def _fmt(value: float | None, spec: str) -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def _cell(check: dict, name: str) -> str:
+    value, limit = check["value"], check["limit"]
+    if name == "winding_temperature":
+        value = None if value is None else value - ZERO_CELSIUS
+        limit = None if limit is None else limit - ZERO_CELSIUS
+    return f"{_fmt(value, '.3g')}/{_fmt(limit, '.4g')} {_fmt(check['margin'], '+.0%')}"
+
+
+def recommendation(results: list[dict]) -> str:
+    """The lightest motor (Table 1 mass) that passes, at its passing gear with the largest smallest
+    margin; else the lightest without a failing check (incomplete), saying what is unchecked."""
+    def smallest(r):
+        return min((m for m in r["margins"].values() if m is not None), default=-1.0)
+
+    passing = [r for r in results if r["verdict"] == "pass"]
+    if passing:
+        best = min(passing, key=lambda r: (r["mass_kg"], -smallest(r)))
+        return (f"{best['motor']} ({best['mass_kg']:g} kg) at N_g = {best['gear_ratio']:g}: passes every check, "
+                f"smallest margin {smallest(best):+.0%}")
+    open_ = [r for r in results if r["verdict"] == "incomplete"]
+    if open_:
+        best = min(open_, key=lambda r: (r["mass_kg"], -smallest(r)))
+        return (f"no motor passes every check. Lightest without a failing check: {best['motor']} "
+                f"({best['mass_kg']:g} kg) at N_g = {best['gear_ratio']:g}, incomplete (unchecked: "
+                f"{', '.join(best['unchecked'])}), smallest checked margin {smallest(best):+.0%}")
+    return "no motor and gear ratio holds: every run fails a check"
+
+
 def table(results: list[dict]) -> str:
-    """Text table: peak / limit and margin per quantity, attitude results and verdict."""
-    cols = [f"{q} [{u}]" for q, (_, _, u) in QUANTITIES.items()]
-    lines = [f"{'motor':20s} {'N_g':>5s} " + " ".join(f"{c:>24s}" for c in cols)
-             + f" {'dFT max/mean [deg]':>19s} {'dv [m/s]':>9s}  verdict"]
+    """Text table: value / limit and margin per check, worst direction, attitude results and verdict."""
+    head = f"{'motor':18s} {'N_g':>4s} {'dir':>4s} " + " ".join(f"{SHORT[c]:>19s}" for c in CHECKS) \
+        + f" {'dFT max [deg]':>13s}  verdict"
+    lines = [head]
     for r in results:
-        cells = []
-        for q in QUANTITIES:
-            peak, limit, margin = r["peaks"][q], r["limits"][q], r["margins"][q]
-            cells.append(f"{_fmt(peak, '.3g')}/{_fmt(limit, '.4g')} {_fmt(margin, '+.0%'):>6s}")
+        cells = [_cell(r["checks"][c], c) for c in CHECKS]
         att = r["attitude"] or {}
-        dft = (f"{att['delta_ft_max_deg']:.2f}/{att['delta_ft_mean_deg']:.2f}" if att else "n/a")
-        dv = _fmt(att.get("delta_v_m_s"), ".2f")
+        dft = _fmt(att.get("delta_ft_max_deg"), ".2f")
         extra = [f"failing: {', '.join(r['failing'])}"] if r["failing"] else []
         extra += [f"unchecked: {', '.join(r['unchecked'])}"] if r["unchecked"] else []
-        lines.append(f"{r['motor']:20s} {r['gear_ratio']:5g} " + " ".join(f"{c:>24s}" for c in cells)
-                     + f" {dft:>19s} {dv:>9s}  {r['verdict']}" + (f" ({'; '.join(extra)})" if extra else ""))
+        lines.append(f"{r['motor']:18s} {r['gear_ratio']:4g} {r['direction_deg']:4g} "
+                     + " ".join(f"{c:>19s}" for c in cells)
+                     + f" {dft:>13s}  {r['verdict']}" + (f" ({'; '.join(extra)})" if extra else ""))
     reasons = [f"  {r['motor']} N_g={r['gear_ratio']:g}: {reason}" for r in results for reason in r["reasons"]]
-    return "\n".join(lines + (["", "reasons:"] + reasons if reasons else []))
+    return "\n".join(lines + ["", f"recommendation: {recommendation(results)}"]
+                     + (["", "reasons:"] + reasons if reasons else []))
 
 
 def _pyplot():
@@ -44,28 +74,42 @@ def _pyplot():
     return plt
 
 
-def plot_torque_speed(motor: MotorParams, runs: list[SizingRun], path: Path) -> Path:
-    """Fig 4 of the paper for one motor: torque-speed lines at +-V_max, the datasheet box, and each
-    run's operating trajectory (omega_em(t), tau_em(t)); left the whole envelope, right a zoom."""
+def plot_torque_speed(motor: MotorParams, sheet: Datasheet, runs: list[SizingRun], current_limit: float | None,
+                      path: Path) -> Path:
+    """The torque-speed plane of one motor: the lines at +-V_max (Fig 4), the peak region (inside the
+    lines, |tau| <= stall torque and <= k_t x the drive's current limit), the continuous region
+    (|tau| <= k_t x continuous current, |omega| <= max continuous speed) and each run's operating
+    trajectory (omega_em(t), tau_em(t)); left the whole envelope, right a zoom on the trajectories."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
     w_lim, t_lim = motor.omega_max, motor.tau_stall
-    w = np.linspace(-1.15 * w_lim, 1.15 * w_lim, 201)
+    w = np.linspace(-1.15 * w_lim, 1.15 * w_lim, 401)
+    upper = np.array([motor_torque(motor.V_max, x, motor) for x in w])
+    lower = np.array([motor_torque(-motor.V_max, x, motor) for x in w])
+    k_t = motor.k_t
+    peak_cap = t_lim if (current_limit is None or k_t is None) else min(t_lim, k_t * current_limit)
+    I_cont, w_cont = sheet.get("I_cont"), sheet.get("omega_max_cont") or w_lim
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     traced = [r for r in runs if r.trajectory is not None]
     zoom_w = max([1e-9] + [np.max(np.abs(r.trajectory["omega_em"])) for r in traced]) * 1.25
-    zoom_t = max([1e-9] + [np.max(np.abs(r.trajectory["tau_em"])) for r in traced]) * 1.25
+    zoom_t = max([1e-9] + [np.max(np.abs(r.trajectory["tau_em"])) for r in traced]
+                 + ([1.1 * k_t * I_cont] if I_cont and k_t else [])) * 1.25
     for ax, title in zip(axes, ("whole envelope", "zoom on the operating trajectories")):
-        ax.plot(w, [motor_torque(motor.V_max, x, motor) for x in w], "k-", lw=1.5,
-                label=f"+V_max = {motor.V_max:g} V line")
-        ax.plot(w, [motor_torque(-motor.V_max, x, motor) for x in w], "k--", lw=1.5,
-                label="-V_max line")
-        ax.add_patch(plt.Rectangle((-w_lim, -t_lim), 2 * w_lim, 2 * t_lim, fill=False, ec="tab:red",
-                                   ls=":", lw=1.5, label="datasheet box: no-load speed, stall torque"))
+        ax.plot(w, upper, "k-", lw=1.5, label=f"voltage line +V_max = {motor.V_max:g} V")
+        ax.plot(w, lower, "k--", lw=1.5, label="voltage line -V_max")
+        ax.fill_between(w, np.clip(lower, -peak_cap, peak_cap), np.clip(upper, -peak_cap, peak_cap),
+                        where=upper >= lower, color="tab:orange", alpha=0.15,
+                        label=f"peak region (|tau| <= {peak_cap:.3g} N m"
+                              + (", current limit)" if peak_cap < t_lim else ", stall torque)"))
+        if I_cont and k_t:
+            tau_cont = k_t * I_cont
+            ax.add_patch(plt.Rectangle((-w_cont, -tau_cont), 2 * w_cont, 2 * tau_cont, color="tab:green",
+                                       alpha=0.3, label=f"continuous region (I <= {I_cont:g} A: "
+                                                        f"|tau| <= {tau_cont:.3g} N m)"))
         for i, r in enumerate(traced):
             res = r.result
             ax.plot(r.trajectory["omega_em"], r.trajectory["tau_em"], color=colours[i % len(colours)], lw=0.8,
-                    label=f"N_g = {res['gear_ratio']:g} ({res['verdict']})")
+                    label=f"N_g = {res['gear_ratio']:g}, {res['direction_deg']:g} deg ({res['verdict']})")
         ax.axhline(0, color="grey", lw=0.5)
         ax.axvline(0, color="grey", lw=0.5)
         ax.set_xlabel(r"motor speed $\omega_{em}$ [rad/s]")
@@ -76,10 +120,51 @@ def plot_torque_speed(motor: MotorParams, runs: list[SizingRun], path: Path) -> 
     axes[0].set_ylim(-1.6 * t_lim, 1.6 * t_lim)
     axes[1].set_xlim(-zoom_w, zoom_w)
     axes[1].set_ylim(-zoom_t, zoom_t)
-    axes[1].legend(loc="best", fontsize=8)
+    axes[1].legend(loc="best", fontsize=7)
     failed = [f"N_g = {r.result['gear_ratio']:g}" for r in runs if r.trajectory is None]
     note = f"  (no trajectory: {', '.join(failed)} failed)" if failed else ""
-    fig.suptitle(f"{motor.name}: torque-speed at V_max and operating trajectories{note}", fontsize=11)
+    no_cont = "" if I_cont else "; no continuous current in the datasheet"
+    fig.suptitle(f"{motor.name}: torque-speed plane and operating trajectories{note}{no_cont}", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_winding_temperature(motor: MotorParams, runs: list[SizingRun], path: Path) -> Path:
+    """Winding temperature [deg C] against time per gear: the two-node transient where the thermal
+    time constants are known, else the steady state of the burn's mean loss as a dashed level;
+    the allowed winding temperature and the ambient as horizontal lines."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    drawn = False
+    for i, r in enumerate(runs):
+        res, colour = r.result, colours[i % len(colours)]
+        check = res["checks"]["winding_temperature"]
+        if r.trajectory is None or check["value"] is None:
+            continue
+        label = f"N_g = {res['gear_ratio']:g}"
+        if r.winding_temperature is not None:
+            ax.plot(r.trajectory.t, r.winding_temperature - ZERO_CELSIUS, color=colour, label=f"{label}: transient")
+        else:
+            ax.plot([r.trajectory.t[0], r.trajectory.t[-1]], [check["value"] - ZERO_CELSIUS] * 2, "--",
+                    color=colour, label=f"{label}: steady state of the mean loss {check['value'] - ZERO_CELSIUS:.0f} C")
+        drawn = True
+    first = next((r.result for r in runs if r.result.get("winding")), None)
+    if first:
+        ax.axhline(first["winding"]["T_ambient_C"], color="grey", lw=1, label="ambient")
+        limit = first["checks"]["winding_temperature"]["limit"]
+        if limit is not None:
+            ax.axhline(limit - ZERO_CELSIUS, color="tab:red", lw=1.5, label="allowed winding temperature")
+    if not drawn:
+        ax.text(0.5, 0.5, "no winding temperature: thermal resistances or current unknown",
+                transform=ax.transAxes, ha="center")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("winding temperature [deg C]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    ax.set_title(f"{motor.name}: winding temperature over the burn", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -87,18 +172,18 @@ def plot_torque_speed(motor: MotorParams, runs: list[SizingRun], path: Path) -> 
 
 
 def plot_margins(results: list[dict], path: Path, clip: float = -1.0) -> Path:
-    """Grouped bars of the margins per quantity, one panel per gear ratio, one bar per motor.
+    """Grouped bars of the margins per check, one panel per gear ratio, one bar per motor.
 
     Bars of failed runs are hatched; margins below ``clip`` are drawn at ``clip`` with their value
-    written on the bar; a zero margin gets a tick, an unknown one "n/a".
+    written on the bar; a zero margin gets a tick, an unchecked one "n/a".
     """
     plt = _pyplot()
     gears = sorted({r["gear_ratio"] for r in results})
     motors = list(dict.fromkeys(r["motor"] for r in results))
-    fig, axes = plt.subplots(1, len(gears), figsize=(4.2 * len(gears) + 1.5, 4.6), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(gears), figsize=(4.6 * len(gears) + 1.5, 4.6), sharey=True, squeeze=False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     width = 0.8 / len(motors)
-    x = np.arange(len(QUANTITIES))
+    x = np.arange(len(CHECKS))
     known = [m for r in results for m in r["margins"].values() if m is not None]
     bottom = max(clip, min(known + [0.0])) - 0.15
     for ax, g in zip(axes[0], gears):
@@ -107,79 +192,93 @@ def plot_margins(results: list[dict], path: Path, clip: float = -1.0) -> Path:
             if r is None:
                 continue
             colour = colours[i % len(colours)]
-            for j, q in enumerate(QUANTITIES):
-                m = r["margins"][q]
+            for j, c in enumerate(CHECKS):
+                m = r["margins"][c]
                 xi = x[j] - 0.4 + (i + 0.5) * width
                 if m is None:
-                    ax.text(xi, 0.01, "n/a", rotation=90, ha="center", va="bottom", fontsize=7, color=colour)
+                    ax.text(xi, 0.01, "n/a", rotation=90, ha="center", va="bottom", fontsize=6, color=colour)
                     continue
                 ax.bar(xi, max(m, clip), width, color=colour, hatch="///" if r["verdict"] == "fail" else None,
-                       edgecolor="red" if m < 0 else "white", lw=1.0)
+                       edgecolor="red" if r["checks"][c]["holds"] is False else "white", lw=1.0)
                 if abs(m) < 0.01:
                     ax.plot(xi, 0.0, marker="_", ms=9, mew=2.5, color=colour)
                 if m < clip:
                     ax.text(xi, clip, f"{m:.0%}", rotation=90, ha="center", va="bottom", fontsize=6)
         ax.axhline(0, color="k", lw=0.8)
-        ax.set_xticks(x, list(QUANTITIES))
+        ax.set_xticks(x, [SHORT[c] for c in CHECKS], fontsize=8)
         ax.set_title(f"N_g = {g:g}", fontsize=10)
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0, 0].set_ylabel("margin (limit - peak) / limit")
+    axes[0, 0].set_ylabel("margin")
     axes[0, 0].yaxis.set_major_formatter(plt.FuncFormatter(lambda v, _: f"{v:.0%}"))
     axes[0, 0].set_ylim(bottom, 1.05)
     from matplotlib.patches import Patch
     fig.legend([Patch(color=colours[i % len(colours)]) for i in range(len(motors))], motors,
                loc="center right", fontsize=8)
-    fig.suptitle("Motor margins (red edge: limit exceeded; hatched: run failed; n/a: no datasheet value)",
-                 fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1 - 1.7 / (4.2 * len(gears) + 1.5), 1))
+    fig.suptitle("Check margins (red edge: check fails; hatched: run fails; n/a: unchecked)", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1 - 1.7 / (4.6 * len(gears) + 1.5), 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
 
 
-def write_report(runs: list[SizingRun], out_dir: str | Path, motors: dict[str, MotorParams],
-                 settings: dict) -> list[Path]:
-    """torque_speed_<motor>.png per motor, margins.png and report.md into ``out_dir``.
+def markdown_table(results: list[dict]) -> list[str]:
+    """The verdict table of report.md: value / limit (margin) per check and the verdict."""
+    units = {**CHECKS, "winding_temperature": "C"}
+    head = "| motor | N_g | worst direction [deg] | " + " | ".join(f"{c} [{units[c]}]" for c in CHECKS) \
+        + " | delta_FT max [deg] | verdict |"
+    rows = [head, "|" + "---|" * (len(CHECKS) + 5)]
+    for r in results:
+        cells = [_cell(r["checks"][c], c).replace(" ", " (", 1) + ")" for c in CHECKS]
+        att = r["attitude"]
+        v = f"**{r['verdict']}**" + (f": {', '.join(r['failing'])}" if r["failing"] else "") \
+            + (f" (unchecked: {', '.join(r['unchecked'])})" if r["unchecked"] else "")
+        rows.append(f"| {r['motor']} | {r['gear_ratio']:g} | {r['direction_deg']:g} | " + " | ".join(cells)
+                    + f" | {_fmt(att and att['delta_ft_max_deg'], '.2f')} | {v} |")
+    return rows
 
-    ``motors`` maps the runs' motor names to their parameters; ``settings`` holds "engine",
-    "disturbance", "burn_time" [s] and "method" (gain design) for the report's header.
+
+def write_report(runs: list[SizingRun], out_dir: str | Path, motors: dict[str, MotorParams],
+                 sheets: dict[str, Datasheet], settings: dict) -> list[Path]:
+    """torque_speed_<motor>.png and winding_<motor>.png per motor, margins.png and report.md.
+
+    ``motors`` and ``sheets`` map the runs' motor names to their Table 1 parameters and datasheets;
+    ``settings`` holds "engine", "disturbance", "direction", "corner", "burn_time" [s], "method",
+    "current_limit" [A] for the report's header.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     by_motor: dict[str, list[SizingRun]] = {}
     for r in runs:
         by_motor.setdefault(r.result["motor"], []).append(r)
-    written = [plot_torque_speed(motors[name], rs, out / f"torque_speed_{name}.png") for name, rs in by_motor.items()]
+    written = []
+    for name, rs in by_motor.items():
+        sheet = sheets.get(name, Datasheet())
+        motor = completed_motor(motors[name], sheet)[0]       # the motor the runs used
+        written.append(plot_torque_speed(motor, sheet, rs, settings.get("current_limit"),
+                                         out / f"torque_speed_{name}.png"))
+        written.append(plot_winding_temperature(motor, rs, out / f"winding_{name}.png"))
     results = [r.result for r in runs]
     written.append(plot_margins(results, out / "margins.png"))
-    head = "| motor | N_g | " + " | ".join(f"{q} peak / limit [{u}] (margin)" for q, (_, _, u) in QUANTITIES.items()) \
-        + " | delta_FT max / mean [deg] | Delta-v [m/s] | verdict |"
-    rows = [head, "|" + "---|" * (len(QUANTITIES) + 5)]
-    for r in results:
-        cells = [f"{_fmt(r['peaks'][q], '.3g')} / {_fmt(r['limits'][q], '.4g')} ({_fmt(r['margins'][q], '+.0%')})"
-                 for q in QUANTITIES]
-        att = r["attitude"]
-        dft = f"{att['delta_ft_max_deg']:.2f} / {att['delta_ft_mean_deg']:.2f}" if att else "n/a"
-        dv = f"{att['delta_v_m_s']:.2f}" if att else "n/a"
-        v = r["verdict"] + (f": {', '.join(r['failing'])}" if r["failing"] else "") \
-            + (f" (unchecked: {', '.join(r['unchecked'])})" if r["unchecked"] else "")
-        rows.append(f"| {r['motor']} | {r['gear_ratio']:g} | " + " | ".join(cells) + f" | {dft} | {dv} | {v} |")
     reasons = [f"- {r['motor']}, N_g = {r['gear_ratio']:g}: {reason}" for r in results for reason in r["reasons"]]
     notes = [f"- {name}: {note}" for name, rs in by_motor.items() for note in rs[0].result["notes"]]
+    direction = settings.get("direction")
     text = [
         "# Motor sizing report", "",
-        f"Engine: {settings['engine']}; disturbance reading: {settings['disturbance']}; "
-        f"burn time: {settings['burn_time']} s; gains: {settings['method']} design per motor and gear "
-        "(see docs/sizing.md).", "",
-        f"Fail criteria: any peak above its datasheet limit; delta_FT above {DIVERGENCE_DEG:g} deg, "
-        f"non-finite signals or a solver failure (divergence); |V| >= {SATURATION_FRACTION} V_max for more "
-        f"than {SATURATION_LIMIT_S:g} s cumulative (saturation).", "",
-        "## Verdicts", "", *rows, "",
+        f"Engine: {settings['engine']}; disturbance: {settings['disturbance']} "
+        + (f"at {direction:g} deg" if direction is not None else "at its worst direction (searched)")
+        + f"; mass properties: {settings['corner']}; burn time: {settings['burn_time']} s; gains: "
+        f"{settings['method']} design per motor and gear (see docs/sizing.md); drive current limit: "
+        f"{_fmt(settings.get('current_limit'), 'g')} A; ambient: {settings['ambient']:g} C.", "",
+        f"Checks: {', '.join(CHECKS)} (docs/sizing.md). A run also fails when delta_FT exceeds "
+        f"{DIVERGENCE_DEG:g} deg, a signal is non-finite or the solver fails; the voltage line fails when "
+        f"|V| >= {SATURATION_FRACTION} V_max for more than {SATURATION_LIMIT_S:g} s.", "",
+        f"**Recommendation:** {recommendation(results)}", "",
+        "## Verdicts", "", *markdown_table(results), "",
         *(["## Reasons", "", *reasons, ""] if reasons else []),
         *(["## Catalog notes", "", *notes, ""] if notes else []),
         "## Margins", "", "![margins](margins.png)", "",
-        "## Torque-speed plane (paper Fig 4)", "",
-        *[f"![{name}](torque_speed_{name}.png)\n" for name in by_motor],
+        "## Torque-speed plane and winding temperature", "",
+        *[f"![{name}](torque_speed_{name}.png)\n![{name} winding](winding_{name}.png)\n" for name in by_motor],
     ]
     (out / "report.md").write_text("\n".join(text))
     return written + [out / "report.md"]

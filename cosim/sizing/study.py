@@ -25,19 +25,28 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.catalog.load import CATALOG_PATH, PAPER_MOTOR, load_catalog, read_toml
-from cosim.catalog.scenarios import MISALIGNMENT, disturbance_geometry, paper_scenario
+from cosim.catalog.load import (
+    CATALOG_PATH,
+    PAPER_MOTOR,
+    ZERO_CELSIUS,
+    completed_motor,
+    load_catalog,
+    load_datasheets,
+    read_toml,
+)
+from cosim.catalog.scenarios import CORNERS, DISTURBANCES, MISALIGNMENT, mass_corner, misalignment, paper_scenario
 from cosim.physics.errors import CosimError
 from cosim.physics.params import Scenario
 from cosim.physics.spacecraft import offset_disturbance
-from cosim.sizing.assessment import QUANTITIES
-from cosim.sizing.cases import GAINS, motor_scenario
+from cosim.sizing.assessment import CHECKS, Conditions
+from cosim.sizing.cases import GAINS, PAPER_BURN_S, motor_scenario
+from cosim.sizing.design import design_gains
 from cosim.sizing.engines import ENGINES
 
 _PAPER = Scenario()
 #: The studies shipped with the package (``offset_study.toml``).
 STUDIES_DIR = Path(__file__).with_name("studies")
-OFFSET_KINDS = ("none", "body", "thrust-point", "couple")
+OFFSET_KINDS = ("none", *DISTURBANCES)
 SPACECRAFT_FIELDS = ("m_s", "m_n", "I_s1", "I_s2", "I_n1", "I_n2", "z_s", "z_n", "x_s", "y_s", "F_T")
 
 #: Every study parameter: default value (the paper scenario's) and allowed strings (None: a number).
@@ -49,6 +58,10 @@ PARAMETERS: dict[str, tuple[object, tuple[str, ...] | None]] = {
     "offset.kind": ("couple", OFFSET_KINDS),    # how the misalignment is applied
     "offset.magnitude_m": (MISALIGNMENT, None),  # [m] distance of the thrust line from the C.M.
     "offset.angle_deg": (90.0, None),           # [deg] direction of the offset in body x-y, 0 = +x
+    "mass.corner": ("ignition", CORNERS),       # mass properties at ignition or at burnout
+    "drive.current_limit_A": (None, None),      # [A] the drive's current limit; None: unchecked
+    "thermal.ambient_C": (25.0, None),          # [deg C] ambient of the motor housing
+    "thermal.winding_limit_C": (None, None),    # [deg C] allowed winding temperature without a datasheet one
     "controller.gains": ("design", GAINS),      # pole placement for the motor, or the paper's K
     "controller.disturbance": ("known", ("known", "estimated")),
     "controller.tau_Rm": (_PAPER.controller.tau_Rm, None),       # [N.m]
@@ -60,8 +73,8 @@ SECTIONS = {"study", "fixed", "grid", "random", "plot"}
 STUDY_KEYS = {"name", "engine", "seed", "samples", "catalog"}
 RESULT_COLUMNS = (
     "run_id", "status", "error", "verdict", "failing", "unchecked", "reasons",
-    *(f"margin_{q}" for q in QUANTITIES), "saturation_s",
-    "rms_tau_em_Nm", "rms_current_A", "copper_loss_W", "electrical_energy_J",
+    *(f"margin_{c}" for c in CHECKS), "saturation_s",
+    "rms_tau_em_Nm", "rms_current_A", "copper_loss_W", "electrical_energy_J", "winding_temperature_C",
     "phi_m_deg", "theta_m_deg", "beta_m_deg", "beta_dot_m_deg_s", "beta_ddot_m_rad_s2",
     "delta_ft_max_deg", "delta_ft_mean_deg", "v_z_m_s",
     "V_max_V", "omega_em_max_rad_s", "tau_em_max_Nm", "I_em_max_A", "elapsed_s",
@@ -255,32 +268,34 @@ def load_study(path: str | Path) -> Study:
 
 # ------------------------------------------------------------------------------------- one run
 
-def scenario_for(params: dict, catalog_path: str | Path = CATALOG_PATH):
-    """The Scenario of one run: the paper scenario with ``params`` applied.
+def conditions_for(params: dict) -> Conditions:
+    """The checks' inputs of one run (drive current limit, ambient, allowed winding temperature)."""
+    limit = params.get("thermal.winding_limit_C")
+    return Conditions(params.get("drive.current_limit_A"), float(params["thermal.ambient_C"]) + ZERO_CELSIUS,
+                      None if limit is None else float(limit) + ZERO_CELSIUS)
 
-    The offset is applied as real geometry at ``offset.angle_deg`` in body x-y (0 = +x): "body"
-    shifts the body C.M. (x_s, y_s) so that the thrust line misses the system C.M. by
-    ``offset.magnitude_m``; "thrust-point" moves the thrust point on the nozzle by that much;
-    "couple" applies the torque Eq 9 gives for that body offset as a pure couple; "none" nothing.
-    Eq 12 is given the configured disturbance (``offset_disturbance``), as in ``paper_scenario``.
+
+def scenario_for(params: dict, catalog_path: str | Path = CATALOG_PATH):
+    """The Scenario of one run: the paper scenario with ``params`` applied, and the motor's datasheet.
+
+    The motor is the catalog's Table 1 entry completed from its datasheet (``completed_motor``).
+    The misalignment ``offset.kind`` of ``offset.magnitude_m`` is applied as real geometry at
+    ``offset.angle_deg`` in body x-y (0 = +x; ``cosim.catalog.scenarios.misalignment``), then the
+    mass corner. Eq 12 is given the configured disturbance (``offset_disturbance``), as in
+    ``paper_scenario``.
     """
     motor = load_catalog(catalog_path).get(params["motor"])
     if motor is None:
         raise ValueError(f"motor = {params['motor']!r}: not in the catalog {catalog_path}")
+    sheet = load_datasheets(catalog_path)[params["motor"]]
+    motor, _ = completed_motor(motor, sheet)
     base = paper_scenario("couple-x")
     sc = replace(base.spacecraft, tau_couple_B=(0.0, 0.0, 0.0),
                  **{f: float(params[f"spacecraft.{f}"]) for f in SPACECRAFT_FIELDS
                     if params.get(f"spacecraft.{f}") is not None})
-    kind, angle = params["offset.kind"], math.radians(params["offset.angle_deg"])
-    scale = params["offset.magnitude_m"] / MISALIGNMENT
-    cos_a, sin_a = math.cos(angle), math.sin(angle)
-    if kind in ("body", "couple"):
-        x_s = disturbance_geometry("offset-x", sc).x_s * scale          # MISALIGNMENT m_total / m_s
-        body = replace(sc, x_s=x_s * cos_a, y_s=x_s * sin_a)
-        sc = body if kind == "body" else replace(sc, tau_couple_B=(*offset_disturbance(body), 0.0))
-    elif kind == "thrust-point":
-        d = disturbance_geometry("thrust-offset-x", sc).rho_nT[0] * scale
-        sc = replace(sc, rho_nT=(d * cos_a, d * sin_a, 0.0))
+    ignition = misalignment(sc, params["offset.kind"], float(params["offset.angle_deg"]),
+                            float(params["offset.magnitude_m"]))
+    sc = mass_corner(ignition, params["mass.corner"], PAPER_BURN_S)
     spin = float(params["spin_rad_s"])
     ctrl = replace(base.controller, spin=spin, tau_d=offset_disturbance(sc),
                    disturbance=params["controller.disturbance"], tau_Rm=float(params["controller.tau_Rm"]),
@@ -288,6 +303,7 @@ def scenario_for(params: dict, catalog_path: str | Path = CATALOG_PATH):
                    observer_bandwidth=float(params["controller.observer_bandwidth"]))
     scenario = replace(base, spacecraft=sc, controller=ctrl, T_b=float(params["burn_time_s"]),
                        initial=replace(base.initial, omega_BN_B=(0.0, 0.0, spin)))
-    return motor_scenario(scenario, motor, float(params["gear_ratio"]), params["controller.gains"])
-
-
+    gains, N_g = params["controller.gains"], float(params["gear_ratio"])
+    if gains == "design":     # at the ignition properties, held through the burn (as ``case_scenario``)
+        gains = design_gains(ignition, motor, N_g, spin).K
+    return motor_scenario(scenario, motor, N_g, gains), sheet

@@ -2,16 +2,21 @@
 
 Each run is keyed by ``run_id`` (``study.run_id``); results are appended one row per finished run
 (flushed at once), so an interrupted sweep resumes where it stopped. Runs recorded with status
-"error" are kept, and only rerun with ``retry_failed``.
+"error" are kept, and only rerun with ``retry_failed``. After each sweep the whole CSV is also
+written as Parquet (typed columns). Workers need ``cosim`` importable, nothing else: the catalog
+and, for the cosim engine, the FMUs are sent to them as bytes (``payload``, scattered once to
+every worker) and written into each worker's own temporary directory (``materialized``).
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import logging
 import math
 import os
 import sys
+import tempfile
 import time
 import traceback
 from dataclasses import dataclass
@@ -21,11 +26,50 @@ from cosim.catalog.load import CATALOG_PATH
 from cosim.sizing.assessment import assess
 from cosim.sizing.cases import check
 from cosim.sizing.engines import ENGINES, fmu_dir, run
-from cosim.sizing.study import PARAMETERS, RESULT_COLUMNS, Study, SweepError, scenario_for
+from cosim.sizing.study import PARAMETERS, RESULT_COLUMNS, Study, SweepError, conditions_for, scenario_for
 
 
 def _one_line(text: str) -> str:
     return " | ".join(line.strip() for line in str(text).strip().splitlines() if line.strip())
+
+
+CATALOG_NAME = "motors.toml"
+
+
+def payload(catalog: str | Path, fmus: str | Path | None = None) -> dict[str, bytes]:
+    """File name -> bytes of what a worker needs besides ``cosim``: the catalog as ``motors.toml``
+    and, when ``fmus`` (a folder) is given, its FMUs."""
+    files = {CATALOG_NAME: Path(catalog).read_bytes()}
+    if fmus is not None:
+        files.update({path.name: path.read_bytes() for path in sorted(Path(fmus).glob("*.fmu"))})
+    return files
+
+
+def materialized(files: dict[str, bytes], root: str | Path | None = None) -> Path:
+    """A folder holding ``files`` under ``root`` (default: this process's temporary directory),
+    named by their content hash, so each worker writes a payload once and reuses it."""
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    target = Path(root or tempfile.gettempdir()) / f"tvc-cosim-payload-{digest.hexdigest()[:16]}"
+    if not target.is_dir():
+        staging = Path(tempfile.mkdtemp(prefix=target.name + "-", dir=target.parent))
+        for name, data in files.items():
+            (staging / name).write_bytes(data)
+        try:
+            os.rename(staging, target)           # atomic: a concurrent worker process may have won
+        except OSError:
+            for path in staging.iterdir():
+                path.unlink()
+            staging.rmdir()
+    return target
+
+
+def run_shipped(params: dict, files: dict[str, bytes]) -> dict:
+    """``run_case`` on a worker from shipped ``files`` (``payload``): catalog and FMUs written locally first."""
+    folder = materialized(files)
+    fmus = str(folder) if any(name.endswith(".fmu") for name in files) else None
+    return run_case(params, str(folder / CATALOG_NAME), fmus)
 
 
 def run_case(params: dict, catalog_path: str = str(CATALOG_PATH), fmus: str | None = None) -> dict:
@@ -33,10 +77,10 @@ def run_case(params: dict, catalog_path: str = str(CATALOG_PATH), fmus: str | No
     start = time.perf_counter()
     row = {k: params[k] for k in params}
     try:
-        scenario = scenario_for(params, catalog_path)
+        scenario, sheet = scenario_for(params, catalog_path)
         check(scenario)
         fmu_path = Path(fmus) if fmus and Path(fmus).is_dir() else None
-        a = assess(run(scenario, params["engine"], fmu_path), scenario)
+        a = assess(run(scenario, params["engine"], fmu_path), scenario, sheet, conditions_for(params))
     except Exception as err:  # noqa: BLE001 - a failed run is recorded, never dropped
         tb = traceback.extract_tb(err.__traceback__)[-1]
         row.update(status="error", verdict="fail", failing="error",
@@ -45,8 +89,10 @@ def run_case(params: dict, catalog_path: str = str(CATALOG_PATH), fmus: str | No
         row.update(status="ok", error="", verdict=a["verdict"], failing=";".join(a["failing"]),
                    unchecked=";".join(a["unchecked"]), reasons=_one_line("; ".join(a["reasons"])),
                    saturation_s=a["saturation_s"], rms_tau_em_Nm=a["rms"]["tau_em_Nm"],
-                   rms_current_A=a["rms"]["current_A"], **a["energy"], **a["table2"], **a["table3"],
-                   **{f"margin_{q}": m for q, m in a["margins"].items()})
+                   rms_current_A=a["rms"]["current_A"], copper_loss_W=a["energy"]["copper_loss_W"],
+                   electrical_energy_J=a["energy"]["electrical_energy_J"],
+                   winding_temperature_C=a["winding"]["T_peak_C"], **a["table2"], **a["table3"],
+                   **{f"margin_{c}": m for c, m in a["margins"].items()})
     row["elapsed_s"] = time.perf_counter() - start
     return row
 
@@ -110,13 +156,15 @@ def _client(scheduler: str | None, workers: int):
 
 def run_sweep(study: Study, out: str | Path | None = None, client=None, scheduler: str | None = None,
               workers: int = 2, engine: str | None = None, retry_failed: bool = False,
-              max_runs: int | None = None, progress: bool = True) -> SweepSummary:
+              max_runs: int | None = None, progress: bool = True, fmus: str | Path | None = None) -> SweepSummary:
     """Run the study's missing runs on dask and append one CSV row per finished run.
 
     ``client``: an existing dask Client; else one on ``scheduler`` (address), else a LocalCluster
     of ``workers`` processes with one thread each. Runs already in ``out`` (default
     ``<name>.csv``) are skipped; those with status "error" are rerun (their rows replaced) only with
-    ``retry_failed``. ``max_runs`` caps the runs computed now.
+    ``retry_failed``. ``max_runs`` caps the runs computed now. ``fmus``: the folder of the FMUs
+    for the cosim engine (default: built into ``engines.FMU_CACHE``); they and the catalog are
+    sent to the workers. The whole CSV is then also written as Parquet (``parquet_path``).
     """
     from distributed import as_completed
     from tqdm import tqdm
@@ -138,12 +186,16 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
     todo = pending if max_runs is None else pending[:max_runs]
     computed = errors = 0
     if todo:
-        fmus = str(fmu_dir()) if (engine or study.engine) == "cosim" else None
+        if (engine or study.engine) == "cosim":
+            fmus = fmu_dir() if fmus is None else fmu_dir(Path(fmus))
+        else:
+            fmus = None
         own_client, cluster = (client, None) if client is not None else _client(scheduler, workers)
         new_file = not path.exists() or path.stat().st_size == 0
         path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            futures = {own_client.submit(run_case, r, str(study.catalog), fmus, key=f"tvc-run-{r['run_id']}",
+            shipped = own_client.scatter(payload(study.catalog, fmus), broadcast=True)
+            futures = {own_client.submit(run_shipped, r, shipped, key=f"tvc-run-{r['run_id']}",
                                          pure=False): r for r in todo}
             with open(path, "a", newline="") as f, \
                     tqdm(total=len(runs), initial=resumed, desc=study.name, unit="run", disable=not progress,
@@ -170,7 +222,38 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
                 own_client.close()
                 if cluster is not None:
                     cluster.close()
+    if path.exists():
+        write_parquet(path, parquet_path(path))
     return SweepSummary(path, len(runs), resumed, computed, errors, len(pending) - computed)
+
+
+def parquet_path(csv_path: str | Path) -> Path:
+    """The Parquet copy of a results file: same name, suffix .parquet."""
+    return Path(csv_path).with_suffix(".parquet")
+
+
+#: Columns that hold text; every other column is a float64 (empty cells null).
+TEXT_COLUMNS = {"run_id", "status", "error", "verdict", "failing", "unchecked", "reasons", "engine",
+                *(name for name, (_, choices) in PARAMETERS.items() if choices is not None)}
+
+
+def write_parquet(csv_path: str | Path, out: str | Path) -> Path:
+    """The rows of a results CSV as a Parquet file with typed columns, replaced atomically."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    rows = read_results(Path(csv_path), HEADER)
+
+    def number(text: str) -> float | None:
+        return None if text in ("", "None") else float(text)
+
+    table = pa.table({name: pa.array([r[name] for r in rows], pa.string()) if name in TEXT_COLUMNS
+                      else pa.array([number(r[name]) for r in rows], pa.float64()) for name in HEADER})
+    out = Path(out)
+    tmp = out.with_suffix(".parquet.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, out)
+    return out
 
 
 # ----------------------------------------------------------------------------------------- plots

@@ -1,87 +1,158 @@
 import json
+import math
 
 import numpy as np
 import pytest
 
-from cosim.catalog.load import load_catalog, load_motor
+from cosim.catalog.load import ZERO_CELSIUS, load_catalog, load_datasheets, load_motor
+from cosim.catalog.scenarios import misalignment, paper_scenario
 from cosim.cli import main
+from cosim.physics.spacecraft import offset_disturbance
 from cosim.reference.trajectory import Trajectory
-from cosim.sizing.assessment import QUANTITIES, assess, verdict
-from cosim.sizing.cases import motor_scenario, paper_burn, size_one
+from cosim.sizing.assessment import CHECKS, AssessmentError, Conditions, assess, check_result, verdict
+from cosim.sizing.cases import SizingCase, case_scenario, motor_scenario, paper_burn, size_one
 from cosim.sizing.engines import run
+from cosim.sizing.report import recommendation
 
-LIMITS = {"V": 18.0, "omega_em": 540.0, "tau_em": 2.65, "current": 79.0}
-
-
-def test_verdict_names_the_exceeded_limits():
-    peaks = {"V": 4.0, "omega_em": 600.0, "tau_em": 3.0, "current": 20.0}
-    v = verdict(peaks, LIMITS)
-    assert v["verdict"] == "fail" and v["failing"] == ["omega_em", "tau_em"]
-    assert v["margins"]["omega_em"] == pytest.approx((540 - 600) / 540)
-    assert v["margins"]["tau_em"] < 0 < v["margins"]["V"]
-    assert any("stall torque" in r for r in v["reasons"]) and any("no-load speed" in r for r in v["reasons"])
+SHEETS = load_datasheets()
+PAPER = load_motor("FAULHABER_3890_CR")
 
 
-def test_verdict_without_stall_current_leaves_current_unchecked():
-    v = verdict({"V": 4.0, "omega_em": 2.0, "tau_em": 0.5, "current": None}, {**LIMITS, "current": None})
-    assert v["verdict"] == "pass" and v["unchecked"] == ["current"] and v["margins"]["current"] is None
+def passing_checks():
+    return {name: check_result(1.0, 2.0, "test", []) for name in CHECKS}
 
 
-def test_verdict_saturation_and_divergence_fail():
-    peaks = {"V": 18.0, "omega_em": 2.0, "tau_em": 0.5, "current": 20.0}
-    assert verdict(peaks, LIMITS, saturation_s=0.5)["verdict"] == "pass"
-    v = verdict(peaks, LIMITS, saturation_s=3.0, divergence="diverged: delta_FT exceeded 30 deg at t = 41 s")
-    assert v["verdict"] == "fail" and v["failing"] == ["saturation", "divergence"]
-    assert any("41 s" in r for r in v["reasons"])
+def test_verdict_pass_only_when_every_check_ran_and_holds():
+    v = verdict(passing_checks())
+    assert v["verdict"] == "pass" and v["failing"] == v["unchecked"] == []
+    assert v["margins"] == dict.fromkeys(CHECKS, 0.5)
 
 
-def test_verdict_rejects_misnamed_quantities():
-    with pytest.raises(ValueError, match="voltage"):
-        verdict({"voltage": 1.0}, LIMITS)
+def test_verdict_incomplete_lists_the_unchecked():
+    checks = {**passing_checks(), "rms_current": check_result(3.0, None, "x", ["continuous current"])}
+    v = verdict(checks)
+    assert v["verdict"] == "incomplete" and v["unchecked"] == ["rms_current"] and v["margins"]["rms_current"] is None
+    assert any("rms_current unchecked: no continuous current" in r for r in v["reasons"])
 
 
-def test_diverging_trajectory_is_a_fail_that_says_so():
-    s = motor_scenario(paper_burn(burn_time=2.0), load_motor("FAULHABER_3890_CR"), 10.0)
-    t = np.linspace(0.0, 2.0, 201)
+def test_verdict_fail_names_the_failing_check_even_when_some_are_unchecked():
+    checks = {**passing_checks(), "current_limit": check_result(38.8, 30.0, "drive", []),
+              "winding_temperature": check_result(None, None, "x", ["allowed winding temperature"])}
+    v = verdict(checks)
+    assert v["verdict"] == "fail" and v["failing"] == ["current_limit"] and v["unchecked"] == ["winding_temperature"]
+    assert v["margins"]["current_limit"] == pytest.approx((30 - 38.8) / 30)
+    assert verdict(passing_checks(), divergence="diverged at 41 s")["failing"] == ["divergence"]
+    with pytest.raises(AssessmentError, match="checks must be exactly"):
+        verdict({"voltage": check_result(1.0, 2.0, "", [])})
+
+
+def _synthetic(t, current, V=None):
     signals = {name: np.zeros_like(t) for name in ("phi", "theta", "beta", "beta_dot", "beta_ddot", "dv_z",
-                                                    "omega_em", "tau_em", "current")}
-    signals["delta_FT"] = np.radians(40.0) * t / 2.0      # crosses 30 deg at 1.5 s
-    signals["V"] = np.full_like(t, 18.0)                   # saturated throughout
-    a = assess(Trajectory(t, signals), s)
-    assert a["verdict"] == "fail" and "divergence" in a["failing"] and "saturation" in a["failing"]
-    assert any("exceeded 30 deg at t = 1.5" in r for r in a["reasons"])
-    assert a["saturation_s"] == pytest.approx(2.0)
+                                                    "omega_em", "delta_FT")}
+    signals["current"] = current
+    signals["tau_em"] = current * PAPER.k_t
+    signals["V"] = np.zeros_like(t) if V is None else V
+    return Trajectory(t, signals)
 
 
-def test_weak_motor_fails_with_negative_margins(tmp_path):
-    weak = tmp_path / "weak.toml"
-    weak.write_text('[WEAK]\nmass_kg = 0.1\nstall_torque_Nm = 0.3\nno_load_speed_rad_s = 2.0\nvoltage_V = 12\n'
-                    'stall_current_A = 5\n')
-    r = size_one(load_catalog(weak)["WEAK"], 10.0, burn_time=5.0).result
-    assert r["verdict"] == "fail"
-    assert {"tau_em", "omega_em"} <= set(r["failing"])
-    assert all(r["margins"][q] < 0 for q in ("tau_em", "omega_em"))
-    assert r["unchecked"] == []
+def test_checks_on_a_known_current_history():
+    """6 A for 10 s then 2 A for 10 s: RMS sqrt(20) A against the 3890's 5 A; peak 6 A against a 5.5 A drive."""
+    t = np.linspace(0.0, 20.0, 20001)
+    current = np.where(t < 10.0, 6.0, 2.0)
+    s = motor_scenario(paper_burn(burn_time=20.0), PAPER, 10.0)
+    a = assess(_synthetic(t, current), s, SHEETS["FAULHABER_3890_CR"], Conditions(current_limit=5.5))
+    c = a["checks"]
+    assert c["rms_current"]["value"] == pytest.approx(math.sqrt(20.0), rel=1e-3) and c["rms_current"]["holds"]
+    assert c["current_limit"]["value"] == 6.0 and c["current_limit"]["holds"] is False
+    assert c["stall_torque"]["value"] == pytest.approx(6.0 * PAPER.k_t)
+    # no thermal time constants: the steady state of the mean loss, R = the datasheet's 0.21 Ohm
+    assert a["energy"]["resistance_Ohm"] == 0.21 and "steady state" in a["winding"]["method"]
+    assert c["winding_temperature"]["holds"] is None
+    assert "allowed winding temperature" in c["winding_temperature"]["missing"]
+    assert a["verdict"] == "fail" and a["failing"] == ["current_limit"] and a["unchecked"] == ["winding_temperature"]
+    with_limit = assess(_synthetic(t, current), s, SHEETS["FAULHABER_3890_CR"],
+                        Conditions(current_limit=10.0, T_winding_max=ZERO_CELSIUS + 155.0))
+    T = with_limit["checks"]["winding_temperature"]["value"]
+    assert ZERO_CELSIUS + 25.0 + 20.0 * 0.21 * 6.1 < T < ZERO_CELSIUS + 155.0     # above the cold-resistance rise
+    assert with_limit["verdict"] == "pass"
+
+
+def test_voltage_line_fails_when_the_loop_sits_on_it():
+    t = np.linspace(0.0, 2.0, 201)
+    s = motor_scenario(paper_burn(burn_time=2.0), PAPER, 10.0)
+    a = assess(_synthetic(t, np.ones_like(t), V=np.full_like(t, 18.0)), s, SHEETS["FAULHABER_3890_CR"])
+    assert a["checks"]["voltage_line"]["holds"] is False and a["margins"]["voltage_line"] == 0.0
+    assert "voltage_line" in a["failing"]
+
+
+def test_a_motor_without_data_is_never_a_pass():
+    r = size_one(load_motor("BOSCH_F006B20092"), 5.0, SizingCase(direction_deg=90.0, burn_time=1.0),
+                 SHEETS["BOSCH_F006B20092"], Conditions(current_limit=30.0)).result
+    assert r["verdict"] in ("incomplete", "fail")
+    assert {"current_limit", "rms_current", "winding_temperature"} <= set(r["unchecked"])
+    assert r["margins"]["rms_current"] is None and r["peaks"]["current"] is None
+    assert any("gearmotor" in n for n in r["notes"])
 
 
 def test_paper_motor_short_burn_figures():
-    r = size_one(load_motor("FAULHABER_3890_CR"), 10.0, burn_time=5.0).result
-    assert r["verdict"] == "pass" and r["unchecked"] == [] and r["failing"] == []
-    assert set(r["peaks"]) == set(QUANTITIES)
+    r = size_one(PAPER, 10.0, SizingCase(direction_deg=90.0, burn_time=3.0), SHEETS["FAULHABER_3890_CR"],
+                 Conditions(current_limit=30.0)).result
+    # the couple at 90 deg is the paper's couple-x: Table 3's 19.4 A peak
+    assert r["peaks"]["current"] == pytest.approx(19.40, abs=0.01)
+    assert r["checks"]["rms_current"]["limit"] == 5.0 and r["unchecked"] == ["winding_temperature"]
     assert r["energy"]["copper_loss_W"] > 0 and r["rms"]["current_A"] <= r["peaks"]["current"]
-    assert r["rms"]["tau_em_Nm"] <= r["peaks"]["tau_em"]
 
 
-def test_motor_without_stall_current_has_null_current_figures():
-    r = size_one(load_motor("MAXON"), 10.0, burn_time=2.0).result
-    assert r["peaks"]["current"] is None and r["margins"]["current"] is None
-    assert r["unchecked"] == ["current"] and r["energy"]["copper_loss_W"] is None
-    assert any("taken as 0" in n for n in r["notes"])
+def test_weak_motor_fails_and_names_the_checks(tmp_path):
+    weak = tmp_path / "weak.toml"
+    weak.write_text('[WEAK]\nmass_kg = 0.1\nstall_torque_Nm = 0.3\nno_load_speed_rad_s = 2.0\nvoltage_V = 12\n'
+                    'stall_current_A = 5\n')
+    r = size_one(load_catalog(weak)["WEAK"], 10.0, SizingCase(direction_deg=90.0, burn_time=5.0)).result
+    assert r["verdict"] == "fail" and {"stall_torque", "voltage_line"} <= set(r["failing"])
+    assert r["margins"]["stall_torque"] < 0
 
 
-def test_gearmotor_is_noted():
-    r = size_one(load_motor("BOSCH_F006B20092"), 5.0, burn_time=1.0).result
-    assert any("gearmotor" in n for n in r["notes"])
+def test_disturbances_put_the_papers_torque_on_the_vehicle():
+    sc = paper_scenario().spacecraft
+    for kind in ("couple", "body", "thrust-point", "thrust-angle"):
+        assert offset_disturbance(misalignment(sc, kind, 90.0)) == pytest.approx((12.64, 0.0), abs=1e-9)
+        assert offset_disturbance(misalignment(sc, kind, 0.0)) == pytest.approx((0.0, -12.64), abs=1e-9)
+
+
+def test_direction_and_its_opposite_give_the_same_magnitudes():
+    """The symmetry behind searching 0-150 deg only: a rotation by 180 deg about the spin axis."""
+    peaks = []
+    for angle in (60.0, 240.0):
+        s = case_scenario(PAPER, 10.0, SizingCase("thrust-angle", burn_time=2.0), angle)
+        peaks.append(run(s).table3())
+    for key in peaks[0]:
+        assert peaks[1][key] == pytest.approx(peaks[0][key], rel=1e-6)
+
+
+def test_direction_search_keeps_the_worst():
+    r = size_one(PAPER, 10.0, SizingCase("thrust-point", burn_time=2.0), SHEETS["FAULHABER_3890_CR"],
+                 Conditions(current_limit=30.0)).result
+    searched = {s["direction_deg"]: s["smallest_margin"] for s in r["direction_search"]}
+    assert len(searched) == 6 and r["direction_deg"] == min(searched, key=searched.get)
+
+
+def test_burnout_corner_moves_mass_properties():
+    ignition = case_scenario(PAPER, 10.0, SizingCase(corner="ignition", burn_time=1.0), 90.0)
+    burnout = case_scenario(PAPER, 10.0, SizingCase(corner="burnout", burn_time=1.0), 90.0)
+    assert burnout.spacecraft.m_s == pytest.approx(150.0 - 316.0 * 50.0 / (285.0 * 9.80665))
+    assert burnout.spacecraft.I_s2 < ignition.spacecraft.I_s2 and burnout.spacecraft.z_s > ignition.spacecraft.z_s
+    assert burnout.controller.K == ignition.controller.K          # the gains are designed once, at ignition
+
+
+def test_recommendation_is_the_lightest_passing_motor():
+    def res(motor, mass, gear, verdict_, margin, unchecked=()):
+        return {"motor": motor, "mass_kg": mass, "gear_ratio": gear, "verdict": verdict_,
+                "margins": {"a": margin}, "unchecked": list(unchecked)}
+    results = [res("HEAVY", 1.0, 10, "pass", 0.5), res("LIGHT", 0.3, 5, "fail", -0.1),
+               res("LIGHT", 0.3, 10, "pass", 0.2), res("LIGHT", 0.3, 20, "pass", 0.4)]
+    assert recommendation(results).startswith("LIGHT (0.3 kg) at N_g = 20")
+    assert "incomplete (unchecked: rms_current)" in recommendation([res("X", 0.5, 10, "incomplete", 0.3,
+                                                                        ["rms_current"])])
 
 
 def test_unknown_engine():
@@ -90,28 +161,31 @@ def test_unknown_engine():
 
 
 def test_size_cli_json(capsys):
-    assert main(["size", "--motors", "FAULHABER_3890_CR", "--gear", "10", "--json", "--burn-time", "5"]) == 0
-    results = json.loads(capsys.readouterr().out)
-    assert len(results) == 1
-    r = results[0]
-    for key in ("motor", "gear_ratio", "K", "peaks", "limits", "margins", "verdict", "attitude", "rms",
-                "energy", "failing", "unchecked", "notes"):
+    assert main(["size", "--motors", "FAULHABER_3890_CR", "--gear", "10", "--json", "--burn-time", "2",
+                 "--direction", "90", "--current-limit", "30"]) == 0
+    r = json.loads(capsys.readouterr().out)[0]
+    for key in ("motor", "gear_ratio", "K", "peaks", "checks", "margins", "verdict", "unchecked", "failing",
+                "direction_deg", "corner", "disturbance", "attitude", "rms", "energy", "winding", "notes"):
         assert key in r
-    assert r["motor"] == "FAULHABER_3890_CR" and r["gear_ratio"] == 10.0 and len(r["K"]) == 6
-    assert set(r["margins"]) == {"V", "omega_em", "tau_em", "current"}
-    assert r["limits"]["current"] == 79.0
+    assert set(r["margins"]) == set(CHECKS) and r["margins"]["winding_temperature"] is None
+    assert r["unchecked"] == ["winding_temperature"] and r["conditions"]["current_limit_A"] == 30.0
 
 
 def test_size_cli_report_and_text(tmp_path, capsys):
     assert main(["size", "--motors", "FAULHABER_3890_CR", "MAXON", "--gear", "5,10", "--burn-time", "2",
-                 "--report", str(tmp_path)]) == 0
+                 "--direction", "90", "--report", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "FAULHABER_3890_CR" in out and "unchecked: current" in out
+    assert "FAULHABER_3890_CR" in out and "unchecked: current_limit" in out and "recommendation:" in out
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["margins.png", "report.md", "torque_speed_FAULHABER_3890_CR.png", "torque_speed_MAXON.png"]
-    assert "![margins](margins.png)" in (tmp_path / "report.md").read_text()
+    assert names == ["margins.png", "report.md", "torque_speed_FAULHABER_3890_CR.png", "torque_speed_MAXON.png",
+                     "winding_FAULHABER_3890_CR.png", "winding_MAXON.png"]
+    text = (tmp_path / "report.md").read_text()
+    assert "![margins](margins.png)" in text and "**Recommendation:**" in text
 
 
-def test_size_cli_unknown_motor(capsys):
+def test_size_cli_bad_input(capsys):
     assert main(["size", "--motors", "NOPE", "--burn-time", "1"]) == 2
     assert "no motor 'NOPE'" in capsys.readouterr().err
+    assert main(["size", "--motors", "MAXON", "--current-limit", "-3"]) == 2
+    assert "--current-limit -3.0 A must be > 0" in capsys.readouterr().err
+

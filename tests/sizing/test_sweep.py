@@ -3,8 +3,10 @@ import csv
 import pytest
 
 from cosim.cli import main
+from cosim.sizing.cluster import ProcessCluster
 from cosim.sizing.study import STUDIES_DIR, SweepError, load_study, parse_study
-from cosim.sizing.sweep import HEADER, run_sweep
+from cosim.sizing.sweep import HEADER, materialized, parquet_path, payload, run_sweep
+from tests import REPO
 
 SMALL = """
 [study]
@@ -20,10 +22,10 @@ offset.angle_deg = [0, 90]
 
 @pytest.fixture(scope="module")
 def client():
-    """A real dask.distributed LocalCluster: 2 worker processes, 1 thread each."""
-    from distributed import Client, LocalCluster
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-            Client(cluster) as c:
+    """A dask scheduler and 2 single-threaded workers as separate processes on 127.0.0.1 (free
+    ports), the workers with a temporary directory of their own; stopped at the end."""
+    from distributed import Client
+    with ProcessCluster(2, env={"PYTHONPATH": str(REPO)}, timeout=90) as address, Client(address) as c:
         yield c
 
 
@@ -38,6 +40,7 @@ def _rows(path):
         return list(csv.DictReader(f))
 
 
+@pytest.mark.integration
 def test_small_sweep_writes_one_row_per_run(tmp_path, client):
     study = _study(tmp_path)
     out = tmp_path / "small.csv"
@@ -49,9 +52,15 @@ def test_small_sweep_writes_one_row_per_run(tmp_path, client):
     assert all(r["status"] == "ok" and r["verdict"] in ("pass", "fail") for r in rows)
     assert {(r["offset.kind"], float(r["offset.angle_deg"])) for r in rows} == \
         {("body", 0.0), ("body", 90.0), ("couple", 0.0), ("couple", 90.0)}
-    assert all(float(r["delta_ft_max_deg"]) > 0 and r["margin_tau_em"] != "" for r in rows)
+    assert all(float(r["delta_ft_max_deg"]) > 0 and r["margin_stall_torque"] != "" for r in rows)
+    import pyarrow.parquet as pq
+    table = pq.read_table(parquet_path(out))
+    assert table.num_rows == 4 and table.schema.field("margin_stall_torque").type == "double"
+    assert sorted(table.column("run_id").to_pylist()) == sorted(r["run_id"] for r in rows)
+    assert table.column("offset.kind").type == "string"
 
 
+@pytest.mark.integration
 def test_resume_computes_only_the_missing_runs(tmp_path, client):
     study = _study(tmp_path)
     out = tmp_path / "resume.csv"
@@ -65,8 +74,11 @@ def test_resume_computes_only_the_missing_runs(tmp_path, client):
     assert third.computed == 0 and third.resumed == 4
     ids = [r["run_id"] for r in _rows(out)]
     assert len(ids) == len(set(ids)) == 4
+    import pyarrow.parquet as pq
+    assert sorted(pq.read_table(parquet_path(out)).column("run_id").to_pylist()) == sorted(ids)
 
 
+@pytest.mark.integration
 def test_failed_run_is_recorded_with_its_error(tmp_path, client):
     study = _study(tmp_path, SMALL.replace('[grid]', '[grid]\n"spacecraft.m_s" = [150.0, -1.0]'))
     out = tmp_path / "errors.csv"
@@ -127,3 +139,46 @@ def test_sweep_cli_with_local_cluster(tmp_path, capsys):
                  "--plots", str(tmp_path)]) == 0
     assert "2 runs in the study, 0 already done, 2 computed now (0 errors)" in capsys.readouterr().out
     assert len(_rows(out)) == 2 and (tmp_path / "small.png").exists()
+
+
+def test_payload_is_written_once_per_content(tmp_path):
+    fmus = tmp_path / "fmus"
+    fmus.mkdir()
+    (fmus / "a.fmu").write_bytes(b"zip bytes")
+    (fmus / "notes.txt").write_text("not shipped")
+    files = payload(STUDIES_DIR.parent.parent / "catalog" / "motors.toml", fmus)
+    assert sorted(files) == ["a.fmu", "motors.toml"]
+    (tmp_path / "worker").mkdir()
+    first = materialized(files, tmp_path / "worker")
+    assert (first / "a.fmu").read_bytes() == b"zip bytes"
+    assert materialized(files, tmp_path / "worker") == first                   # reused
+    other = materialized({**files, "a.fmu": b"other"}, tmp_path / "worker")
+    assert other != first and (other / "a.fmu").read_bytes() == b"other"
+
+
+def _worker_view(fmu_names):
+    """On a worker: its temporary directory and what it sees of the client's FMU folder."""
+    import tempfile
+    return tempfile.gettempdir(), [str(p) for p in fmu_names if __import__("os").path.exists(p)]
+
+
+@pytest.mark.integration
+def test_cosim_sweep_ships_the_fmus_to_workers_without_a_shared_temp_dir(tmp_path, client):
+    """The client builds the FMUs in its own temporary directory; the workers (TMPDIR of their own)
+    cannot see them there and run the co-simulation from the shipped bytes."""
+    import tempfile
+
+    from cosim.sizing.engines import fmu_dir
+    fmus = fmu_dir(tmp_path / "fmus")                 # built here, from this checkout
+    worker_tmp = client.submit(_worker_view, [], pure=False).result()[0]
+    assert worker_tmp != tempfile.gettempdir() and not str(fmus).startswith(worker_tmp)
+    study = _study(tmp_path, '[study]\nname = "co"\nengine = "cosim"\n[fixed]\nburn_time_s = 0.2\n'
+                             '"controller.gains" = "paper"\n[grid]\noffset.angle_deg = [0, 90]\n')
+    out = tmp_path / "co.csv"
+    summary = run_sweep(study, out, client=client, progress=False, fmus=fmus)
+    rows = _rows(out)
+    assert summary.errors == 0 and [r["status"] for r in rows] == ["ok", "ok"], rows
+    assert all(r["engine"] == "cosim" and float(r["I_em_max_A"]) > 0 for r in rows)
+    shipped = client.run(lambda: sorted(str(p) for p in __import__("pathlib").Path(
+        __import__("tempfile").gettempdir()).glob("tvc-cosim-payload-*/spacecraft.fmu")))
+    assert all(paths and paths[0].startswith(worker_tmp) for paths in shipped.values())
