@@ -1,8 +1,9 @@
-"""Sweep throughput on dask.distributed with 1 and 2 local workers, and the per-task overhead.
+"""Sweep throughput on dask.distributed with 1 and 2 workers, and the per-task overhead.
 
 Not a test: prints measured figures. The same N reference runs (shortened burn, the paper's
-couple at N directions) are swept once per worker count on an already started LocalCluster
-(start-up time reported separately), so the figures are the scheduler plus the runs.
+couple at N directions) are swept once per worker count on an already started cluster of
+separate processes (``dask scheduler`` and ``dask worker``, ``cosim.sizing.cluster``; start-up
+time reported separately), so the figures are the scheduler, the shipped catalog and the runs.
 
     python benchmarks/bench_sweep.py [--runs 16] [--burn-time 20] [--workers 1,2]
 """
@@ -15,9 +16,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from distributed import Client, LocalCluster
+from distributed import Client
 
-from cosim.sizing.sweep import parse_study, run_sweep
+from cosim.sizing.cluster import ProcessCluster
+from cosim.sizing.study import parse_study
+from cosim.sizing.sweep import run_sweep
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _trivial(x):
@@ -32,10 +37,9 @@ def study(runs: int, burn_time: float):
 
 def measure(workers: int, runs: int, burn_time: float) -> dict:
     """Start-up [s], sweep wall time [s], runs per second, trivial-task round trip [ms] and
-    trivial-task throughput [tasks/s] on a LocalCluster of ``workers`` processes."""
+    trivial-task throughput [tasks/s] on a scheduler and ``workers`` worker processes."""
     start = time.perf_counter()
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-            Client(cluster) as client:
+    with ProcessCluster(workers, env={"PYTHONPATH": str(REPO)}) as address, Client(address) as client:
         client.wait_for_workers(workers)
         startup = time.perf_counter() - start
         client.run(lambda: __import__("cosim.sizing.sweep"))          # imports done in every worker

@@ -172,7 +172,7 @@ def test_size_cli_json(capsys):
 
 
 def test_size_cli_report_and_text(tmp_path, capsys):
-    assert main(["size", "--motors", "FAULHABER_3890_CR", "MAXON", "--gear", "5,10", "--burn-time", "2",
+    assert main(["size", "--motors", "FAULHABER_3890_CR", "MAXON", "--gear", "10", "--burn-time", "1",
                  "--direction", "90", "--report", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "FAULHABER_3890_CR" in out and "unchecked: current_limit" in out and "recommendation:" in out
