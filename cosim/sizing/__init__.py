@@ -8,5 +8,6 @@ assessment  peaks, margins and the verdict of one run against the datasheet
 cases       the paper burn per motor and gear ratio: design, run, assess
 report      text table, margin and torque-speed plots, report.md
 study       a study's TOML file, its runs and the scenario of each run
-sweep       a study's runs on dask.distributed, appended to a CSV file as they finish
+sweep       a study's runs on dask.distributed, appended to a CSV file as they finish, and Parquet
+cluster     a dask scheduler and workers as separate processes on this host (tests, benchmarks)
 """

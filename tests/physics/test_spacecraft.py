@@ -108,3 +108,19 @@ def test_invalid_spacecraft_parameter_is_named(field, value):
     from cosim.physics.params import ParameterError
     with pytest.raises(ParameterError, match=field):
         replace(SpacecraftParams(I_s1=20.0), **{field: value}).validate()
+
+
+def test_thrust_direction_defaults_to_nozzle_z_and_tilts_with_the_nozzle():
+    import math
+    from dataclasses import replace
+
+    from cosim.physics.params import ParameterError, SpacecraftParams
+    from cosim.physics.spacecraft import geometry
+    p = SpacecraftParams()
+    assert geometry(0.3, p).thrust_axis == (0.0, -math.sin(0.3), math.cos(0.3))
+    eps = math.radians(2.5)
+    tilted = replace(p, thrust_dir_xy=(0.0, -math.sin(eps)))
+    # a tilt about nozzle x adds to the gimbal angle: the thrust of beta = 0.3 + eps, untilted
+    assert geometry(0.3 + eps, p).thrust_axis == pytest.approx(geometry(0.3, tilted).thrust_axis)
+    with pytest.raises(ParameterError, match="thrust_dir_xy"):
+        replace(p, thrust_dir_xy=(0.8, 0.7)).validate()
