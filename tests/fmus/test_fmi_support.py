@@ -174,8 +174,9 @@ except Exception as exc:                      # fmpy raises FMICallException on 
 emit({"error": error, "messages": f.messages})  # no further FMI calls after fmi2Fatal
 ''', {"fmu": str(toy_fmu), "mass": mass})
     assert "fmi2ExitInitializationMode failed with status 4" in result["error"]
-    errors = [text for status, _, text in result["messages"] if status == 3]
-    assert len(errors) == 1 and "'mass'" in errors[0] and f"= {shown} kg" in errors[0]
+    errors = [(category, text) for status, category, text in result["messages"] if status == 3]
+    assert len(errors) == 1 and errors[0][0] == "logStatusError"
+    assert "'mass'" in errors[0][1] and f"= {shown} kg" in errors[0][1]
 
 
 def test_the_host_cosim_does_not_shadow_the_fmu_copy(toy_fmu):
