@@ -24,7 +24,15 @@ from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
 from cosim.tools.launcher import install_launcher
-from cosim.tools.manifest import MANIFEST_FILE, combined_hash, fmu_inputs, stale_build, stale_fmus, write_manifest
+from cosim.tools.manifest import (
+    MANIFEST_FILE,
+    build_stamp,
+    combined_hash,
+    fmu_inputs,
+    stale_build,
+    stale_fmus,
+    write_manifest,
+)
 from cosim.tools.sources import FMU_SCRIPTS, SHIPPED_PACKAGES, BuildError, Sources
 from cosim.tools.systems import write_paper_ssp, write_vendor_ssp
 from cosim.tools.vendor_build import build_vendor_motor
@@ -171,7 +179,8 @@ def ensure_fmus(out_dir: str | Path, sources: Sources | None = None) -> dict[str
     (nothing else: no vendor motor, no systems)."""
     out_dir = Path(out_dir)
     paths = {name: out_dir / f"{name}.fmu" for name in FMU_SCRIPTS}
-    if not all(path.is_file() for path in paths.values()) or stale_fmus(paths.values(), sources):
+    if (not all(path.is_file() and build_stamp(path) for path in paths.values())   # an FMU of ours, stamped
+            or stale_fmus(paths.values(), sources)):
         build_fmus(out_dir, sources=sources)
     return paths
 

@@ -149,10 +149,8 @@ def stale_fmus(fmu_paths: Iterable[str | Path], sources: Sources | None = None) 
         try:
             with zipfile.ZipFile(path) as archive:
                 names = archive.namelist()
-                stamps = [n for n in names if n.startswith("resources/") and n.endswith(f"/{STAMP_FILE}")
-                          and n.count("/") == 2]
-                if stamps:
-                    stamp = json.loads(archive.read(stamps[0]))
+                stamp = _stamp_of(archive)
+                if stamp is not None:
                     if stamp.get("script") not in scripts:
                         continue
                     built = stamp["inputs"]
@@ -170,6 +168,22 @@ def stale_fmus(fmu_paths: Iterable[str | Path], sources: Sources | None = None) 
         if what:
             problems.append(f"{path}: stale, since it was built " + ", ".join(what))
     return problems
+
+
+def _stamp_of(archive: zipfile.ZipFile) -> dict | None:
+    """The build stamp of a pythonfmu FMU of ours (``resources/<package>/BUILD_STAMP.json``), if any."""
+    stamps = [n for n in archive.namelist()
+              if n.startswith("resources/") and n.endswith(f"/{STAMP_FILE}") and n.count("/") == 2]
+    return json.loads(archive.read(stamps[0])) if stamps else None
+
+
+def build_stamp(fmu_path: str | Path) -> dict | None:
+    """The build stamp of the FMU file ``fmu_path``; None for an FMU built otherwise (or unreadable)."""
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            return _stamp_of(archive)
+    except (OSError, zipfile.BadZipFile, ValueError):
+        return None
 
 
 def _is_our_vendor_motor(archive: zipfile.ZipFile, sources: Sources) -> bool:

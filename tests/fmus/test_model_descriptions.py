@@ -9,9 +9,9 @@ import zipfile
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim.tools.fmu_build import build_all, build_fmus, ensure_built
+from cosim.tools.fmu_build import build_all, build_fmus, ensure_built, ensure_fmus
 from cosim.tools.isolated import run_isolated
-from cosim.tools.manifest import MANIFEST_FILE, stale_build, stale_fmus, stale_system
+from cosim.tools.manifest import MANIFEST_FILE, build_stamp, stale_build, stale_fmus, stale_system
 from cosim.tools.sources import FMU_SCRIPTS, SHIPPED_PACKAGES, Sources
 from tests.fmus.harness import HARNESS
 
@@ -136,6 +136,20 @@ def test_edited_physics_and_vendor_sources_are_named(full_build, sources_copy):
     assert len(problems) == 4
     assert all("cosim/physics/controller.py changed" in p for p in problems[:3])
     assert "fmus/vendor_motor_c/sources/vendor_motor_model.c changed" in problems[3]
+
+
+def test_ensure_fmus_replaces_unstamped_fmus_in_its_cache(fmus, tmp_path):
+    """A cache holding FMUs without our build stamp (an older build, say) is rebuilt, not trusted."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    for name in NAMES:
+        with zipfile.ZipFile(fmus[name]) as source, zipfile.ZipFile(cache / f"{name}.fmu", "w") as target:
+            for item in source.infolist():
+                if not item.filename.endswith("BUILD_STAMP.json"):
+                    target.writestr(item, source.read(item))
+    assert all(build_stamp(cache / f"{name}.fmu") is None for name in NAMES)
+    ensure_fmus(cache)
+    assert all(build_stamp(cache / f"{name}.fmu") for name in NAMES) and stale_fmus(cache.glob("*.fmu")) == []
 
 
 def test_ensure_built_rebuilds_a_stale_build(tmp_path, sources_copy):
