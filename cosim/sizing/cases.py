@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.catalog.load import Datasheet, completed_motor
+from cosim.catalog.load import ZERO_CELSIUS, Datasheet, completed_motor
 from cosim.catalog.scenarios import CORNERS, DISTURBANCES, mass_corner, misalignment, paper_scenario
 from cosim.physics.params import ControllerParams, MotorParams, Scenario
 from cosim.physics.spacecraft import offset_disturbance
@@ -168,9 +168,9 @@ def size_one(motor: MotorParams, N_g: float, case: SizingCase | None = None, she
         "design": {"method": case.method,
                    "poles": None if design is None else [[float(p.real), float(p.imag)] for p in design.poles]},
         "conditions": {"current_limit_A": conditions.current_limit,
-                       "ambient_C": conditions.T_ambient - 273.15,
+                       "ambient_C": conditions.T_ambient - ZERO_CELSIUS,
                        "winding_limit_C": None if conditions.T_winding_max is None
-                       else conditions.T_winding_max - 273.15},
+                       else conditions.T_winding_max - ZERO_CELSIUS},
         **body, "units": {**{q: u for q, (_, u) in PEAKS.items()}, **{f"check {c}": u for c, u in CHECKS.items()}},
         "notes": motor_notes(completed, sheet, filled), "elapsed_s": time.perf_counter() - start}
     return SizingRun(result, tr, winding)
