@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 import os
+import sys
+import time
 from pathlib import Path
 
 #: Where ``build`` writes and ``run`` / ``validate`` look by default.
@@ -51,3 +53,37 @@ def check_writable(path: str | None, option: str, folder: bool = False) -> None:
     existing = target if target.exists() else next((p for p in target.absolute().parents if p.exists()), None)
     if existing is None or not os.access(existing, os.W_OK) or (existing != target and not existing.is_dir()):
         raise UsageError(f"{option} {path}: cannot write there ({existing} is not a writable folder)")
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr: simulated time of the stop time [s] and communication
+    steps per second of wall time, redrawn at most ten times a second. Call it with the simulated
+    time after each step; ``close()`` ends the line."""
+
+    WIDTH = 30
+
+    def __init__(self, start_time: float, stop_time: float, stream=None):
+        self.start_time, self.stop_time = start_time, stop_time
+        self.stream = stream or sys.stderr
+        self.steps, self.began, self.drawn, self.t = 0, time.perf_counter(), 0.0, start_time
+
+    def __call__(self, t: float) -> None:
+        self.steps, self.t = self.steps + 1, t
+        now = time.perf_counter()
+        if now - self.drawn >= 0.1:
+            self.drawn = now
+            self._draw(t, now)
+
+    def _draw(self, t: float, now: float) -> None:
+        span = self.stop_time - self.start_time
+        done = min(max((t - self.start_time) / span, 0.0), 1.0) if span > 0 else 1.0
+        filled = round(done * self.WIDTH)
+        rate = self.steps / max(now - self.began, 1e-9)
+        self.stream.write(f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] t = {t:.3f} of {self.stop_time:g} s, "
+                          f"{self.steps} steps, {rate:.0f} steps/s ")
+        self.stream.flush()
+
+    def close(self) -> None:
+        self._draw(self.t, time.perf_counter())
+        self.stream.write("\n")
+        self.stream.flush()

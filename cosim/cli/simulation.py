@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from cosim.cli.common import DEFAULT_BUILD_DIR, UsageError, check_writable, parse_sets
+from cosim.cli.common import DEFAULT_BUILD_DIR, ProgressBar, UsageError, check_writable, parse_sets
 from cosim.master import ALGORITHMS
 from cosim.paper.tables import format_summary, format_tables
 
@@ -41,7 +41,15 @@ def cmd_run(args) -> int:
         stale = stale_system(path, [c.source for c in system.components.values()])
         if stale:
             raise SystemValidationError(stale + ["rebuild with: tvc-cosim build"], str(path))
-        result = simulate(system, args.algorithm, stop_time=args.stop, step_size=args.step, overrides=overrides)
+        stop = system.stop_time if args.stop is None else args.stop
+        bar = (ProgressBar(system.start_time, stop) if not args.quiet and sys.stderr.isatty()
+               and stop is not None and math.isfinite(stop) else None)
+        try:
+            result = simulate(system, args.algorithm, stop_time=args.stop, step_size=args.step,
+                              overrides=overrides, control=step_control(args), progress=bar)
+        finally:
+            if bar is not None and bar.steps:
+                bar.close()
     except SystemValidationError as err:
         print(f"error: {err}", file=sys.stderr)
         if any(problem.startswith("override") for problem in err.problems):
@@ -67,15 +75,15 @@ def cmd_run(args) -> int:
     if args.plots and tr.has_tables():
         from cosim.paper.plots import paper_figures
         figures = [str(p) for p in paper_figures(tr, args.plots, label=f"co-simulation, {args.algorithm}")]
-    reading = {"system": str(path), "algorithm": args.algorithm, "step_size_s": result.step_size,
-               "stop_time_s": float(result.t[-1]), "ended_by": result.ended_by, "overrides": overrides,
-               "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the macro grid",
+    reading = {"system": str(path), "algorithm": args.algorithm, "stop_time_s": float(result.t[-1]),
+               **step_reading(result, args), "ended_by": result.ended_by, "overrides": overrides,
+               "signals": system.signals, "beta_ddot_m": "central difference of beta_dot on the communication grid",
                "engine": "co-simulation (tvc-cosim master on fmpy)"}
     tables = {"table2": tr.table2(), "table3": tr.table3()} if tr.has_tables() else {"summary": result.summary()}
     if args.json:
         print(json.dumps({**tables, "reading": reading}, indent=2))
     else:
-        print(f"{system.name}: {args.algorithm}, h = {result.step_size:g} s, {len(result.t) - 1} steps\n")
+        print(f"{system.name}: {describe_steps(result)}\n")
         if tr.has_tables():
             print(format_tables(tables["table2"], tables["table3"]))
         else:
@@ -84,6 +92,35 @@ def cmd_run(args) -> int:
         for written in ([args.out] if args.out else []) + figures:
             print(f"wrote {written}")
     return 0
+
+
+def step_control(args):
+    """The adaptive algorithm's settings from ``--rtol``, ``--atol``, ``--min-step``, ``--max-step``,
+    ``--order`` (each left at its default when not given)."""
+    from cosim.master.adaptive import StepControl
+
+    given = {field: getattr(args, field) for field in ("rtol", "atol", "min_step", "max_step", "order")
+             if getattr(args, field) is not None}
+    return StepControl(**given)
+
+
+def step_reading(result, args) -> dict:
+    """How the run stepped, for the JSON reading."""
+    if result.algorithm != "adaptive":
+        return {"step_size_s": result.step_size, "steps": len(result.t) - 1}
+    h = result.step_sizes
+    return {"steps": len(h), "rejected_steps": int(result.rejections.sum()),
+            "step_size_min_s": float(h.min()) if len(h) else None,
+            "step_size_max_s": float(h.max()) if len(h) else None, "step_control": vars(step_control(args))}
+
+
+def describe_steps(result) -> str:
+    """One line: the algorithm and its steps."""
+    h = result.step_sizes
+    if result.algorithm != "adaptive" or not len(h):
+        return f"{result.algorithm}, h = {result.step_size:g} s, {len(h)} steps"
+    return (f"adaptive, {len(h)} steps ({int(result.rejections.sum())} rejected), "
+            f"h from {h.min():.3g} to {h.max():.3g} s")
 
 
 def parse_steps(text: str) -> list[float]:
@@ -120,6 +157,20 @@ def cmd_validate(args) -> int:
     return 0
 
 
+def add_step_control(parser) -> None:
+    """The adaptive algorithm's options (defaults: cosim.master.adaptive.StepControl)."""
+    from cosim.master.adaptive import StepControl
+
+    d = StepControl()
+    parser.add_argument("--rtol", type=float, help=f"adaptive: relative tolerance of the coupling error, "
+                        f"against each input's peak (default {d.rtol:g})")
+    parser.add_argument("--atol", type=float, help=f"adaptive: absolute tolerance, in each input's unit "
+                        f"(default {d.atol:g})")
+    parser.add_argument("--min-step", type=float, help=f"adaptive: smallest step [s] (default {d.min_step:g})")
+    parser.add_argument("--max-step", type=float, help=f"adaptive: largest step [s] (default {d.max_step:g})")
+    parser.add_argument("--order", type=int, help=f"adaptive: input extrapolation order 0-3 (default {d.order})")
+
+
 def register(subparsers) -> None:
     """Add ``build``, ``run`` and ``validate``."""
     build = subparsers.add_parser("build", help="build the FMUs, the vendor motor and the shipped SSPs")
@@ -131,15 +182,18 @@ def register(subparsers) -> None:
                      help=f".ssp archive or .ssd file (default: {DEFAULT_BUILD_DIR}/tvc_paper.ssp, "
                           "built if missing or stale)")
     run.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
-    run.add_argument("--step", type=float, help="macro step [s] (default: the system's)")
-    run.add_argument("--algorithm", choices=ALGORITHMS, default="iterative",
-                     help="iterative (default: second order, within 1 %% of the reference at 1 ms), "
-                          "gauss-seidel (about 4x faster, first order) or jacobi (libcosim's sequence)")
+    run.add_argument("--step", type=float, help="macro step [s]; adaptive: the first step (default: the system's)")
+    run.add_argument("--algorithm", choices=ALGORITHMS, default="adaptive",
+                     help="adaptive (default: variable step from an error estimate, see docs/master.md), "
+                          "iterative (fixed step, second order), gauss-seidel (fixed step, first order) "
+                          "or jacobi (libcosim's sequence)")
+    add_step_control(run)
     run.add_argument("--set", action="append", default=[], metavar="COMP.VAR=VALUE",
                      help="override a parameter or set an input (repeatable)")
     run.add_argument("--out", metavar="CSV", help="write every recorded output to CSV")
     run.add_argument("--plots", metavar="DIR", help="write Figures 5-9 of the run as PNG files to DIR")
     run.add_argument("--json", action="store_true")
+    run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     run.set_defaults(func=cmd_run)
 
     val = subparsers.add_parser("validate", help="co-simulation against the monolithic reference, by macro step")

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
 
+import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import ScalarVariable
@@ -67,10 +68,11 @@ class TvcSlave(Fmi2Slave):
     at module import may point into the folder of an earlier instance).
 
     Every attribute in the instance ``__dict__`` except pythonfmu plumbing is
-    FMU state: it is deep-copied by fmi2GetFMUstate, restored by
-    fmi2SetFMUstate and pickled by fmi2SerializeFMUstate. Keep such attributes
-    deep-copyable and picklable (numbers, numpy arrays, plain objects); keep
-    functions and constant tables at class or module level.
+    FMU state: it is copied by fmi2GetFMUstate (numbers, strings and frozen
+    dataclasses shared, numpy arrays copied, anything else deep-copied),
+    restored by fmi2SetFMUstate and pickled by fmi2SerializeFMUstate. Keep such
+    attributes picklable and never change a frozen dataclass's contents in
+    place; keep functions and constant tables at class or module level.
     """
 
     def __init__(self, **kwargs: Any):
@@ -335,12 +337,12 @@ class TvcSlave(Fmi2Slave):
         self._outputs_stale = True
 
     def _get_fmu_state(self) -> dict[str, Any]:
-        """fmi2GetFMUstate: deep copy of every non-plumbing instance attribute."""
-        return copy.deepcopy({k: v for k, v in self.__dict__.items() if k not in _NOT_STATE})
+        """fmi2GetFMUstate: a copy of every non-plumbing instance attribute (``_snapshot``)."""
+        return {k: _snapshot(v) for k, v in self.__dict__.items() if k not in _NOT_STATE}
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         """fmi2SetFMUstate: restore a copy of ``state`` (which stays reusable)."""
-        self.__dict__.update(copy.deepcopy(state))
+        self.__dict__.update({k: _snapshot(v) for k, v in state.items()})
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
@@ -365,6 +367,20 @@ class TvcSlave(Fmi2Slave):
             if v.name == name and isinstance(v, UnitReal):
                 return v.unit
         return ""
+
+
+#: Values a state snapshot shares instead of copying: they cannot change in place.
+_IMMUTABLE = (int, float, complex, str, bytes, bool, type(None))
+
+
+def _snapshot(value: Any) -> Any:
+    """An independent copy of one state attribute: immutable values and frozen dataclasses (the
+    parameter sets) are shared, numpy arrays copied, anything else deep-copied."""
+    if isinstance(value, _IMMUTABLE) or getattr(getattr(value, "__dataclass_params__", None), "frozen", False):
+        return value
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    return copy.deepcopy(value)
 
 
 def _effective_initial(var: ScalarVariable) -> Fmi2Initial:

@@ -1,4 +1,4 @@
-"""The step functions: one macro step of every slave of a ``Coupling`` from t over h [s].
+"""The fixed-step algorithms' step functions: one macro step of every slave of a ``Coupling`` from t over h [s].
 
 Each is called as ``step(coupling, t, h, tolerance, max_iterations)`` and returns its number of
 iterations (1 for the fixed-step algorithms). Values read after the step belong to t + h.
@@ -91,12 +91,13 @@ def iterative_step(coupling: Coupling, t: float, h: float, tolerance: float, max
 
 
 STEPS = {"jacobi": jacobi_step, "gauss-seidel": gauss_seidel_step, "iterative": iterative_step}
-ALGORITHMS = tuple(STEPS)
+#: Every algorithm, the default first: ``adaptive`` (``cosim.master.adaptive``) has its own time loop.
+ALGORITHMS = ("adaptive", *STEPS)
 
 
 def step_function(algorithm: str):
-    """The step function of ``algorithm``; ValueError naming the choices for an unknown one."""
-    try:
-        return STEPS[algorithm]
-    except KeyError:
-        raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}") from None
+    """The step function of a fixed-step ``algorithm``, None for ``adaptive``; ValueError naming
+    the choices for an unknown one."""
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {algorithm!r}; choose one of {', '.join(ALGORITHMS)}")
+    return STEPS.get(algorithm)

@@ -9,10 +9,11 @@ step k are stamped t_{k+1}.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
+from cosim.master.adaptive import AdaptiveCoupling, StepControl, sample_instants_after
 from cosim.master.algorithms import MAX_ITERATIONS, TOLERANCE, NotConverged, step_function
 from cosim.master.checks import bound_value, check_system, load_model_descriptions
 from cosim.master.coupling import Coupling
@@ -39,73 +40,172 @@ def step_count(start_time: float, stop_time: float, step_size: float) -> int:
     return n_steps
 
 
+class _Recording:
+    """The outputs of every slave at each communication point, and what each step took."""
+
+    def __init__(self, coupling: Coupling, algorithm: str, step_size: float):
+        self.coupling, self.algorithm, self.step_size = coupling, algorithm, step_size
+        self.names = [(n, v) for n in coupling.order for v in coupling.outputs[n]]
+        self.units = {f"{n}.{v}": coupling.slaves[n].units[v] for n, v in self.names}
+        self.times: list[float] = []
+        self.rows: list[list[float]] = []      # one list per communication point; an array at the end
+        self.iterations: list[int] = []         # per step
+        self.rejections: list[int] = []         # per accepted step (adaptive)
+
+    def record(self, t: float) -> None:
+        """Append the newest outputs as the point ``t`` [s]; SimulationError naming the first
+        non-finite output (the result then ends before t)."""
+        values = [value for n in self.coupling.order for value in self.coupling.latest[n]]
+        if not math.isfinite(sum(values)):          # NaN and inf propagate through the sum
+            bad = [j for j, value in enumerate(values) if not math.isfinite(value)]
+            if bad:
+                n, v = self.names[bad[0]]
+                raise SimulationError(f"output is {values[bad[0]]}", n, v, t, self.result())
+        self.times.append(t)
+        self.rows.append(values)
+
+    def result(self) -> Result:
+        count = len(self.rows)
+        table = np.array(self.rows, dtype=float).reshape(count, len(self.names))
+        steps = max(count - 1, 0)
+        return Result(np.array(self.times, dtype=float),
+                      {f"{n}.{v}": table[:, j] for j, (n, v) in enumerate(self.names)}, self.units,
+                      self.algorithm, self.step_size,
+                      np.array(self.iterations[:steps], dtype=int) if self.algorithm == "iterative" else None,
+                      rejections=np.array(self.rejections[:steps], dtype=int) if self.algorithm == "adaptive" else None)
+
+
 def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float, step_size: float,
         start_values: Mapping[str, Mapping] | None = None, tolerance: float = TOLERANCE,
-        max_iterations: int = MAX_ITERATIONS) -> Result:
-    """Open ``coupling``, step it with ``algorithm`` from ``start_time`` to ``stop_time`` in steps
-    of ``step_size`` [s], record every output at every communication point, and close every slave
-    (on every exit path).
+        max_iterations: int = MAX_ITERATIONS, control: StepControl | None = None,
+        sample_periods: Mapping[str, float] | None = None,
+        progress: Callable[[float], None] | None = None) -> Result:
+    """Open ``coupling``, step it with ``algorithm`` from ``start_time`` to ``stop_time`` [s], record
+    every output at every communication point, and close every slave (on every exit path).
 
-    ``start_values`` maps component to variable -> value, set before initialization. Raises
-    ValueError for an unknown algorithm, SystemValidationError before the first step (a stop time
-    off the step grid, a slave that cannot get/set its state with the iterative algorithm, chained
-    parameter links) and SimulationError from initialization on (a
-    failed slave call, a non-finite output, no fixed point); SimulationError.result holds what was
-    recorded up to the failure.
+    The fixed-step algorithms step ``step_size`` [s]; ``adaptive`` starts with it and then follows
+    ``control`` (default ``StepControl()``), meeting every instant k * period of
+    ``sample_periods`` (component -> period [s]). ``start_values`` maps component to variable ->
+    value, set before initialization. ``progress(t)`` is called after each communication point.
+    Raises ValueError for an unknown algorithm, SystemValidationError before the first step (a
+    stop time off the step grid, a slave that cannot get/set its state with the iterative
+    algorithm, chained parameter links, bad step control settings) and SimulationError from
+    initialization on (a failed slave call, a non-finite output, no fixed point);
+    SimulationError.result holds what was recorded up to the failure.
     """
     try:
-        step = step_function(algorithm)
-        n_steps = step_count(start_time, stop_time, step_size)
+        step = step_function(algorithm)          # None for adaptive
         order, slaves = coupling.order, coupling.slaves
+        control = control or StepControl()
+        fixed_step = algorithm != "adaptive" or not all(getattr(s, "can_vary_step", True) for s in slaves.values())
+        n_steps = step_count(start_time, stop_time, step_size) if fixed_step else 0
+        if algorithm == "adaptive" and control.problems():
+            raise SystemValidationError([f"adaptive step control: {p}" for p in control.problems()])
         if algorithm == "iterative":
             no_state = [n for n in order if not slaves[n].can_get_set_state]
             if no_state:
                 raise SystemValidationError([f"component {n!r} cannot get/set its FMU state, which the iterative "
                                              f"algorithm needs for rollback" for n in no_state])
-        names = [(n, v) for n in order for v in coupling.outputs[n]]
-        units = {f"{n}.{v}": slaves[n].units[v] for n, v in names}
-        rows: list[list[float]] = []       # one list per communication point; an array at the end
-        iterations = np.zeros(n_steps, dtype=int) if algorithm == "iterative" else None
-        t0 = start_time
-
-        def result(count):
-            table = np.array(rows[:count], dtype=float).reshape(count, len(names))
-            return Result(t0 + np.arange(count) * step_size,
-                          {f"{n}.{v}": table[:, j] for j, (n, v) in enumerate(names)}, units, algorithm, step_size,
-                          iterations[:max(count - 1, 0)] if iterations is not None else None)
-
-        def record(row):
-            values = [value for n in order for value in coupling.latest[n]]
-            if not math.isfinite(sum(values)):          # NaN and inf propagate through the sum
-                bad = [j for j, value in enumerate(values) if not math.isfinite(value)]
-                if bad:
-                    n, v = names[bad[0]]
-                    raise SimulationError(f"output is {values[bad[0]]}", n, v, t0 + row * step_size, result(row))
-            rows.append(values)
-
+        recording = _Recording(coupling, algorithm, step_size)
         try:
-            coupling.open(t0, stop_time, start_values or {})
+            coupling.open(start_time, stop_time, start_values or {})
         except FmuCallError as err:
-            raise SimulationError(f"{err} during initialization", err.instance, None, t0, None, err.log) from None
-        record(0)
+            raise SimulationError(f"{err} during initialization", err.instance, None, start_time, None,
+                                  err.log) from None
+        recording.record(start_time)
+        if algorithm == "adaptive":
+            return _run_adaptive(coupling, recording, start_time, stop_time, step_size, n_steps, control,
+                                 dict(sample_periods or {}), progress)
         for k in range(n_steps):
-            t = t0 + k * step_size
+            t = start_time + k * step_size
             try:
                 count = step(coupling, t, step_size, tolerance, max_iterations)
             except FmuTerminated as err:       # a clean stop: the results up to t stand
-                ended = result(k + 1)
-                ended.ended_by = err.instance
-                return ended
+                return _ended(recording, err.instance)
             except FmuCallError as err:
-                raise SimulationError(str(err), err.instance, None, t, result(k + 1), err.log) from None
+                raise SimulationError(str(err), err.instance, None, t, recording.result(), err.log) from None
             except NotConverged as err:
-                raise SimulationError(str(err), err.component, err.variable, t, result(k + 1)) from None
-            if iterations is not None:
-                iterations[k] = count
-            record(k + 1)
+                raise SimulationError(str(err), err.component, err.variable, t, recording.result()) from None
+            recording.iterations.append(count)
+            recording.record(start_time + (k + 1) * step_size)
+            if progress:
+                progress(recording.times[-1])
     finally:
         coupling.close()
-    return result(n_steps + 1)
+    return recording.result()
+
+
+def _ended(recording: _Recording, instance: str) -> Result:
+    """The result of a run that ``instance`` ended (fmi2Terminated) before the stop time."""
+    ended = recording.result()
+    ended.ended_by = instance
+    return ended
+
+
+def _run_adaptive(coupling: Coupling, recording: _Recording, t0: float, stop_time: float, first_step: float,
+                  n_fixed: int, control: StepControl, periods: dict[str, float],
+                  progress: Callable[[float], None] | None) -> Result:
+    """The adaptive algorithm's time loop (``cosim.master.adaptive``): steps of the error
+    estimate, each rejected one rolled back and retried; with ``n_fixed`` > 0 (a slave that cannot
+    vary its step) n_fixed steps of ``first_step`` [s], none rejected. Slaves that cannot get/set
+    their state get no rejections either: each step only sets the next one."""
+    slaves = coupling.slaves
+    adaptive = AdaptiveCoupling(coupling, control, {n for n, p in periods.items() if p > 0})
+    periods = {n: p for n, p in periods.items() if p > 0}
+    adaptive.start(t0)
+    rollback = not n_fixed and all(s.can_get_set_state for s in slaves.values())
+    h = first_step if n_fixed else min(max(first_step, control.min_step), control.max_step)
+    t, rejected, forced, previous = t0, 0, 0, 1.0
+    while (len(recording.times) - 1 < n_fixed) if n_fixed else t < stop_time:
+        if n_fixed:
+            end = t0 + len(recording.times) * first_step
+        else:
+            event = sample_instants_after(t, periods, stop_time)
+            end = event if t + h >= event - control.min_step else t + h
+        states = {n: slaves[n].get_state() for n in coupling.order} if rollback else {}
+        try:
+            error = adaptive.attempt(t, end - t)
+            retry = error > 1.0 and rollback and end - t > control.min_step * (1 + 1e-9)
+            if retry:
+                for n in coupling.order:
+                    slaves[n].set_state(states[n])
+                adaptive.reject()
+        except FmuTerminated as err:
+            return _ended(recording, err.instance)
+        except FmuCallError as err:
+            raise SimulationError(str(err), err.instance, None, t, recording.result(), err.log) from None
+        finally:
+            for n, state in states.items():
+                slaves[n].free_state(state)
+        proposal = control.next_step(end - t, error, previous, adaptive.order_in_use, grow=not rejected)
+        if retry:
+            rejected += 1
+            h = proposal
+            continue
+        forced += error > 1.0
+        previous = error
+        adaptive.accept(end)
+        if not n_fixed:
+            h = max(proposal, h) if end - t < h else proposal   # landing on an event keeps the step
+        t = end
+        recording.rejections.append(rejected)
+        rejected = 0
+        recording.record(t)
+        if progress:
+            progress(t)
+    result = recording.result()
+    if n_fixed:
+        fixed = [n for n, s in slaves.items() if not getattr(s, "can_vary_step", True)]
+        result.warnings.append(f"{', '.join(fixed)} cannot vary the communication step: the adaptive algorithm "
+                               f"stepped at a fixed {first_step:g} s, no step rejected")
+    elif not rollback:
+        no_state = [n for n, s in slaves.items() if not s.can_get_set_state]
+        result.warnings.append(f"{', '.join(no_state)} cannot get/set its state: the adaptive algorithm "
+                               "rejected no step (each error estimate only set the next step)")
+    if forced:
+        result.warnings.append(f"{forced} step(s) accepted with an error estimate above 1"
+                               + (f" at the smallest step {control.min_step:g} s" if rollback else ""))
+    return result
 
 
 def override_problem(system: System, descriptions: dict, key: str, value) -> str | None:
@@ -137,13 +237,16 @@ def override_problem(system: System, descriptions: dict, key: str, value) -> str
     return None
 
 
-def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float | None = None,
+def simulate(system: System, algorithm: str = "adaptive", stop_time: float | None = None,
              step_size: float | None = None, overrides: dict[str, float] | None = None,
-             tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS) -> Result:
+             tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS,
+             control: StepControl | None = None, progress: Callable[[float], None] | None = None) -> Result:
     """Run ``system`` and return every FMU output at every communication point.
 
-    ``stop_time`` and ``step_size`` [s] default to the system's. ``overrides`` maps
-    "component.variable" to a value (parameters or unconnected inputs). Raises
+    ``stop_time`` and ``step_size`` [s] (the fixed step; adaptive: the first step) default to the
+    system's. ``overrides`` maps "component.variable" to a value (parameters or unconnected
+    inputs). ``control`` sets the adaptive algorithm; the sample periods it meets are the
+    parameters the system names (``System.sample_periods``). Raises
     SystemValidationError before the run (listing every problem) and SimulationError during it;
     SimulationError.result holds what was recorded up to the failure.
     """
@@ -170,11 +273,14 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
             start_values[component][variable] = value
     warnings: list[str] = []
     problems += check_system(system, descriptions, settable=set(overrides or {}), warnings=warnings)
-    if not problems:
+    periods = sample_periods(system, descriptions, start_values, problems)
+    if not problems and algorithm != "adaptive":
         try:
             step_count(system.start_time, stop_time, step_size)
         except SystemValidationError as err:
             problems += err.problems
+    if algorithm == "adaptive":
+        problems += [f"adaptive step control: {p}" for p in (control or StepControl()).problems()]
     if problems:
         raise SystemValidationError(problems, str(system.path))
     order = execution_order(system, descriptions)
@@ -189,12 +295,40 @@ def simulate(system: System, algorithm: str = "gauss-seidel", stop_time: float |
                                          f"{err}"], str(system.path)) from None
     try:
         result = run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
-                     system.start_time, stop_time, step_size, start_values, tolerance, max_iterations)
+                     system.start_time, stop_time, step_size, start_values, tolerance, max_iterations,
+                     control, periods, progress)
     except SystemValidationError as err:         # the run's own checks, named after the system file
         raise SystemValidationError(err.problems, str(system.path)) from None
     except SimulationError as err:
         if err.result is not None:
-            err.result.warnings = warnings
+            err.result.warnings = warnings + err.result.warnings
         raise
-    result.warnings = warnings
+    result.warnings = warnings + result.warnings
     return result
+
+
+def sample_periods(system: System, descriptions: dict, start_values: Mapping[str, Mapping],
+                   problems: list[str]) -> dict[str, float]:
+    """Component -> sample period [s] > 0, from the parameter ``System.sample_periods`` names for it
+    (its bound or overridden value, else the FMU's start value); a missing parameter or a value
+    that is not a finite number >= 0 is appended to ``problems``."""
+    periods = {}
+    for component, parameter in system.sample_periods.items():
+        if component not in descriptions:
+            if component not in system.components:
+                problems.append(f"sample period of {component!r}: no such component")
+            continue
+        variable = next((v for v in descriptions[component].modelVariables if v.name == parameter), None)
+        if variable is None:
+            problems.append(f"sample period of {component!r}: it has no parameter {parameter!r}")
+            continue
+        value = start_values.get(component, {}).get(parameter, variable.start)
+        try:
+            period = float(value)
+        except (TypeError, ValueError):
+            period = math.nan
+        if not (math.isfinite(period) and period >= 0):
+            problems.append(f"sample period of {component!r}: {parameter} = {value!r} is not a finite number >= 0 s")
+        elif period > 0:
+            periods[component] = period
+    return periods

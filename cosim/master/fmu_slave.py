@@ -56,6 +56,10 @@ class FmuSlave:
         self._fatal = False
         self._initialized = False
         self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
+        self.can_vary_step = bool(self.md.coSimulation.canHandleVariableCommunicationStepSize)
+        has_inputs = any(v.causality == "input" for v in self.md.modelVariables)
+        self.has_feedthrough = has_inputs and any(
+            o.dependencies is None or any(d.causality == "input" for d in o.dependencies) for o in self.md.outputs)
 
     # -- logging -------------------------------------------------------------------------
     def _logger(self, env, instance, status, category, message):

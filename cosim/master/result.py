@@ -1,4 +1,5 @@
-"""The recorded outputs of a run, one row per communication point t_k = t0 + k h [s]."""
+"""The recorded outputs of a run, one row per communication point t_k [s] (t0 + k h for the
+fixed-step algorithms)."""
 
 from __future__ import annotations
 
@@ -16,10 +17,16 @@ class Result:
     values: dict[str, np.ndarray]
     units: dict[str, str] = field(default_factory=dict)
     algorithm: str = ""
-    step_size: float = 0.0                 # [s]
+    step_size: float = 0.0                 # [s] the fixed step; adaptive: the first step tried
     iterations: np.ndarray | None = None   # per step, for the iterative algorithm
+    rejections: np.ndarray | None = None   # per accepted step, the rejected tries before it (adaptive)
     warnings: list[str] = field(default_factory=list)   # what the checks found legal but worth saying
     ended_by: str | None = None           # a slave that ended the run before the stop time (fmi2Terminated)
+
+    @property
+    def step_sizes(self) -> np.ndarray:
+        """The length of every communication step [s]."""
+        return np.diff(self.t)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.values[name]

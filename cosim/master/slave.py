@@ -22,6 +22,10 @@ class Slave(Protocol):
        step, ``set_state`` before every iteration but the first, ``free_state`` after;
     5. ``close()``, on every exit path, even if ``instantiate`` was never called or failed.
 
+    Optional attributes the adaptive algorithm reads (true when absent): ``can_vary_step`` (the
+    step may change from one call to the next) and ``has_feedthrough`` (some output depends
+    directly on an input).
+
     A failed call raises ``cosim.master.errors.FmuCallError``. Values are Real (float) except the
     start values, which may be Integer, Boolean or String.
     """

@@ -10,7 +10,9 @@ to their component), the default experiment (start and stop time [s], and libcos
 - ``tvc:ParameterLink source=comp.calculatedParameter target=comp.parameter``: a parameter taken
   from another FMU at initialization (the motor's reflected rotor inertia into the spacecraft's
   drive inertia). SSP connections may only end at inputs for libcosim, hence an annotation; other
-  masters ignore it and use the parameter's bound value.
+  masters ignore it and use the parameter's bound value;
+- ``tvc:SamplePeriod component=... parameter=...``: the parameter holding a component's sample
+  period [s] (0: continuous), whose instants k * period the adaptive algorithm meets.
 """
 
 from __future__ import annotations
@@ -152,6 +154,8 @@ def read_ssd(path: str | Path) -> System:
     annotation = f"ssd:Annotations/ssc:Annotation[@type='{TVC_ANNOTATION}']"
     for signal in root.iterfind(f"{annotation}/tvc:Annotations/tvc:Signal", NS):
         system.signals[signal.get("role")] = signal.get("variable")
+    for sampled in root.iterfind(f"{annotation}/tvc:Annotations/tvc:SamplePeriod", NS):
+        system.sample_periods[sampled.get("component")] = sampled.get("parameter")
     for link in root.iterfind(f"{annotation}/tvc:Annotations/tvc:ParameterLink", NS):
         (start, start_var), (end, end_var) = (link.get(k, "").split(".", 1) if "." in link.get(k, "") else
                                               (link.get(k, ""), "") for k in ("source", "target"))
@@ -225,12 +229,14 @@ def write_ssd(system: System, path: str | Path) -> Path:
                                    type=OSP_ANNOTATION)
         ET.SubElement(ET.SubElement(annotation, f"{{{OSP}}}Algorithm"), f"{{{OSP}}}FixedStepAlgorithm",
                       baseStepSize=repr(system.step_size), numWorkerThreads="0")
-    if system.signals or system.parameter_links:
+    if system.signals or system.parameter_links or system.sample_periods:
         annotation = ET.SubElement(ET.SubElement(ET.SubElement(root, f"{{{SSD}}}Annotations"),
                                                  f"{{{SSC}}}Annotation", type=TVC_ANNOTATION),
                                    f"{{{TVC}}}Annotations")
         for role, variable in system.signals.items():
             ET.SubElement(annotation, f"{{{TVC}}}Signal", role=role, variable=variable)
+        for component, parameter in system.sample_periods.items():
+            ET.SubElement(annotation, f"{{{TVC}}}SamplePeriod", component=component, parameter=parameter)
         for link in system.parameter_links:
             ET.SubElement(annotation, f"{{{TVC}}}ParameterLink", source=f"{link.start_element}.{link.start_connector}",
                           target=f"{link.end_element}.{link.end_connector}")

@@ -81,4 +81,5 @@ class System:
     signals: dict[str, str] = field(default_factory=dict)   # role -> "component.variable"
     parameter_links: list[Connection] = field(default_factory=list)   # (calculated) parameter -> parameter
     units: dict[str, UnitDefinition] = field(default_factory=dict)     # the SSD's ssd:Units
+    sample_periods: dict[str, str] = field(default_factory=dict)       # component -> its sample-period parameter
     problems: list[str] = field(default_factory=list)                  # found while reading the file

@@ -17,6 +17,7 @@ from cosim.physics import controller, gimbal_motor, spacecraft
 from cosim.physics.errors import CosimError
 from cosim.physics.linear import paper_linear_model
 from cosim.physics.params import Scenario
+from cosim.reference.armature import ArmatureMotor
 from cosim.reference.trajectory import SIGNALS, Trajectory
 
 METHOD = "DOP853"
@@ -30,14 +31,17 @@ class ReferenceIntegrationError(CosimError, RuntimeError):
 
 class _ClosedLoop:
     """Spacecraft + drive + controller at one state; the state is the spacecraft's, followed by
-    the disturbance-observer state z (2) when the controller estimates the disturbance."""
+    the armature current (1) with an ``ArmatureMotor`` drive, and by the disturbance-observer state
+    z (2) when the controller estimates the disturbance."""
 
-    def __init__(self, scenario: Scenario):
+    def __init__(self, scenario: Scenario, armature: ArmatureMotor | None = None):
         if scenario.motor is None:
             raise ValueError("the scenario has no motor")
-        self.scenario = scenario
-        self.sc = replace(scenario.spacecraft,
-                          J_drive=gimbal_motor.reflected_inertia(scenario.motor, scenario.N_g))
+        self.scenario, self.armature = scenario, armature
+        self.z_start = spacecraft.N_STATES + (armature is not None)
+        drive_inertia = (armature.reflected_inertia if armature
+                         else gimbal_motor.reflected_inertia(scenario.motor, scenario.N_g))
+        self.sc = replace(scenario.spacecraft, J_drive=drive_inertia)
         ctrl = scenario.controller
         self.estimated = ctrl.disturbance == "estimated"
         if self.estimated:
@@ -48,6 +52,8 @@ class _ClosedLoop:
 
     def initial_state(self) -> np.ndarray:
         x0 = spacecraft.initial_state(self.scenario.initial)
+        if self.armature:
+            x0 = np.append(x0, self.armature.i_a0)
         if not self.estimated:
             return x0
         y = spacecraft.outputs(x0)
@@ -61,14 +67,19 @@ class _ClosedLoop:
         y = spacecraft.outputs(xs)
         X = np.array([y.phi, y.theta, y.omega_BN_B[0], y.omega_BN_B[1], y.beta, y.beta_dot])
         V_command = controller.voltage_command(X, ctrl)
-        drive = gimbal_motor.drive(V_command, y.beta_dot, s.motor, s.N_g)
+        if self.armature:
+            drive = self.armature.drive(x[spacecraft.N_STATES], V_command, y.beta_dot)
+        else:
+            drive = gimbal_motor.drive(V_command, y.beta_dot, s.motor, s.N_g)
         if self.estimated:
-            z = x[spacecraft.N_STATES:]
+            z = x[self.z_start:]
             tau_d = controller.disturbance_estimate(z, X, self.L)[:2]
         else:
             tau_d = np.asarray(ctrl.tau_d)
         tau_rx, tau_ry = controller.wheel_torques(y.h_rx, y.h_ry, tau_d[0], tau_d[1], ctrl)
         dx = spacecraft.spacecraft_rhs(t, xs, drive.M_ox, tau_rx, tau_ry, self.sc)
+        if self.armature:
+            dx = np.append(dx, self.armature.current_rate(drive.current, V_command, y.beta_dot))
         if self.estimated:
             known = np.array([tau_rx + ctrl.spin * y.h_ry, tau_ry - ctrl.spin * y.h_rx, 0.0])
             dz = controller.disturbance_observer_rate(z, X, drive.V, known, self.model.A,
@@ -78,15 +89,22 @@ class _ClosedLoop:
 
 
 def simulate_reference(scenario: Scenario, t_eval: np.ndarray | None = None,
-                       rtol: float = RTOL, atol: float = ATOL) -> Trajectory:
-    """Run the closed loop from 0 to T_b; sample on ``t_eval`` (default every 5 ms)."""
-    loop = _ClosedLoop(scenario)
+                       rtol: float = RTOL, atol: float = ATOL, armature: ArmatureMotor | None = None) -> Trajectory:
+    """Run the closed loop from 0 to T_b; sample on ``t_eval`` (default every 5 ms).
+
+    With ``armature`` the drive is that L-R armature motor (the C vendor motor's equations) in
+    place of the scenario's motor; its electrical time constant L/R (0.4 ms) is stiff, so the
+    integrator is then LSODA (switching to BDF), at the same tolerances."""
+    loop = _ClosedLoop(scenario, armature)
     if t_eval is None:
         t_eval = np.linspace(0.0, scenario.T_b, round(scenario.T_b / 5e-3) + 1)
     sol = solve_ivp(lambda t, x: loop.evaluate(t, x)[0], (0.0, scenario.T_b), loop.initial_state(),
-                    method=METHOD, t_eval=t_eval, rtol=rtol, atol=atol)
+                    method="LSODA" if armature else METHOD, t_eval=t_eval, rtol=rtol, atol=atol)
     if not sol.success:
         raise ReferenceIntegrationError(f"reference integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
+    if armature and np.max(np.abs(sol.y[spacecraft.N_STATES])) >= armature.i_max:
+        raise ReferenceIntegrationError(f"the armature current reaches i_max = {armature.i_max:g} A, whose "
+                                        "limiter the reference does not model")
     rows = []
     for tk, x in zip(sol.t, sol.y.T):
         dx, y, drive, (tau_rx, tau_ry), tau_d = loop.evaluate(tk, x)

@@ -56,7 +56,8 @@ def paper_system(fmu_dir: str | Path, scenario: Scenario | None = None) -> Syste
     return System("tvc_paper", fmu_dir / "SystemStructure.ssd",
                   {c.name: c for c in (spacecraft, motor, controller)}, connections,
                   start_time=0.0, stop_time=scenario.T_b, step_size=DEFAULT_STEP, signals=signals,
-                  parameter_links=[Connection("gimbal_motor", "J_reflected", "spacecraft", "J_drive")])
+                  parameter_links=[Connection("gimbal_motor", "J_reflected", "spacecraft", "J_drive")],
+                  sample_periods={"controller": "sample_period"})
 
 
 def write_paper_ssp(fmu_dir: str | Path, path: str | Path | None = None) -> Path:

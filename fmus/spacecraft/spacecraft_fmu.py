@@ -1,30 +1,34 @@
 """Spacecraft FMU: body + gimbaled nozzle + two reaction wheels (paper Eq 1-2, 6-8).
 
 A thin FMI 2.0 co-simulation wrapper around ``cosim.physics.spacecraft``: the 12-state vector
-of ``spacecraft_rhs`` is integrated over each communication step with classical RK4
-(``cosim.physics.integrators.rk4_substeps``), n = ceil(h / max_substep) equal substeps, the inputs held
-(zero-order hold). The thrust is F_T for t < T_b and 0 after; a step that crosses T_b is split
+of ``spacecraft_rhs`` is integrated over each communication step with the error-controlled
+Dormand-Prince 5(4) pair (``cosim.physics.integrators.integrate_controlled``, relative and
+absolute tolerance ``tolerance``), the inputs held (zero-order hold). The internal step is carried
+from one communication step to the next and is part of the FMU state, so that a rolled-back step
+repeats exactly. The thrust is F_T for t < T_b and 0 after; a step that crosses T_b is split
 there. The outputs have no direct feed-through. See docs/fmus/spacecraft.md.
 """
 
-import math
 import warnings
 from dataclasses import replace
 
+from pythonfmu import Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
 from cosim.catalog.scenarios import paper_scenario
 from cosim.fmi.interfaces import DEFAULT_STEP, SPACECRAFT_FMU, spacecraft_from, spacecraft_parameters
 from cosim.fmi.slave import TvcSlave
-from cosim.physics.integrators import rk4_substeps
+from cosim.physics.integrators import integrate_controlled
 from cosim.physics.params import ParameterError, Scenario
 from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs
 
-# A step at most this many substeps longer than max_substep still takes ceil(h / max_substep)
-# substeps without an extra one (communication step sizes carry rounding errors).
-_SUBSTEP_SLACK = 1e-9
-_MAX_SUBSTEP = ("max_substep", "s", 1e-3, "longest RK4 substep; a step h takes ceil(h / max_substep)")
+_INTEGRATION = (
+    ("tolerance", "1", 1e-6, "relative and absolute error tolerance of each internal step"),
+    ("max_internal_step", "s", 0.1, "longest internal step"),
+)
+#: [s] the first internal step tried (later ones follow the error estimate)
+_FIRST_STEP = 1e-3
 
 _INPUTS = (
     ("M_ox", "N.m", "drive torque on the nozzle about +x (the body feels -M_ox)"),
@@ -58,16 +62,23 @@ class Spacecraft(TvcSlave):
         super().__init__(**kwargs)
         defaults = spacecraft_parameters(paper_scenario(catalog=self.catalog_path))
         self.register_real_parameters([*((p.name, p.unit, defaults[p.name], p.description)
-                                         for p in SPACECRAFT_FMU), _MAX_SUBSTEP])
+                                         for p in SPACECRAFT_FMU), *_INTEGRATION])
         self._burn, initial = spacecraft_from(defaults)
         self._coast = replace(self._burn, F_T=0.0)
         self._x = initial_state(initial)
+        self._next_step = _FIRST_STEP
+        self.rhs_evaluations, self.rejected_steps = 0, 0
+        for name, description in (("rhs_evaluations", "right-hand-side evaluations since initialization"),
+                                  ("rejected_steps", "internal steps rejected by the error test")):
+            self.register_variable(Integer(name, description=description, causality=Fmi2Causality.local,
+                                           variability=Fmi2Variability.discrete))
         self.register_real_inputs(_INPUTS)
         self.register_real_outputs((*row, ()) for row in _OUTPUTS)    # no direct feed-through
 
     def validate_parameters(self):
-        """SpacecraftParams.validate (its triangle-inequality warning is logged), T_b, max_substep."""
-        problems = self.require_nonnegative("T_b") + self.require_positive("max_substep")
+        """SpacecraftParams.validate (its triangle-inequality warning is logged), T_b, tolerance and
+        max_internal_step."""
+        problems = self.require_nonnegative("T_b") + self.require_positive("tolerance", "max_internal_step")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
@@ -82,6 +93,8 @@ class Spacecraft(TvcSlave):
         self._burn, initial = spacecraft_from(vars(self))
         self._coast = replace(self._burn, F_T=0.0)
         self._x = initial_state(initial)
+        self._next_step = min(_FIRST_STEP, self.max_internal_step)
+        self.rhs_evaluations, self.rejected_steps = 0, 0
 
     def update_outputs(self):
         y = outputs(self._x)
@@ -96,7 +109,14 @@ class Spacecraft(TvcSlave):
         cutoff = min(max(self.T_b, current_time), end)
         for start, stop, params in ((current_time, cutoff, self._burn), (cutoff, end, self._coast)):
             if stop > start:
-                n_sub = max(1, math.ceil((stop - start) / self.max_substep - _SUBSTEP_SLACK))
-                self._x = rk4_substeps(spacecraft_rhs, start, self._x, stop - start, n_sub,
-                                       self.M_ox, self.tau_rx, self.tau_ry, params)
+                try:
+                    record = integrate_controlled(spacecraft_rhs, start, self._x, stop, self._next_step,
+                                                  self.tolerance, self.tolerance, self.max_internal_step,
+                                                  self.M_ox, self.tau_rx, self.tau_ry, params)
+                except ValueError as err:
+                    self.log(str(err), Fmi2Status.error)
+                    return False
+                self._x, self._next_step = record.x, record.next_step
+                self.rhs_evaluations += record.evaluations
+                self.rejected_steps += record.rejected
         return True

@@ -1,5 +1,6 @@
-"""The three algorithms on mock slaves, through the same execution loop as FMUs: call sequences,
-time stamps, lag, convergence, rollback, failures (no FMU, no build)."""
+"""The algorithms on mock slaves, through the same execution loop as FMUs: call sequences,
+time stamps, lag, convergence, rollback, failures, and the adaptive algorithm's steps (no FMU, no
+build)."""
 
 import inspect
 import math
@@ -9,7 +10,6 @@ import pytest
 from fmpy.model_description import ModelDescription, ScalarVariable, Unknown
 
 from cosim.master import (
-    ALGORITHMS,
     AlgebraicLoopError,
     Connection,
     Coupling,
@@ -19,9 +19,13 @@ from cosim.master import (
     SystemValidationError,
     run,
 )
+from cosim.master.adaptive import StepControl
+from cosim.master.algorithms import STEPS
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
 from cosim.master.system import Component, System
+
+FIXED_STEP = tuple(STEPS)
 
 
 class Mock:
@@ -273,7 +277,7 @@ def test_execution_order_puts_feed_through_after_its_sources():
 
 # ------------------------------------------------------------------------------ time
 
-@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("algorithm", FIXED_STEP)
 def test_time_counts_in_whole_steps_from_t0(algorithm):
     calls = []
     t0, h, n = 0.1, 1e-3, 700
@@ -392,7 +396,7 @@ def test_iterative_needs_state_rollback():
 
 # ------------------------------------------------------------------------------ failures
 
-@pytest.mark.parametrize("algorithm", ALGORITHMS)
+@pytest.mark.parametrize("algorithm", FIXED_STEP)
 def test_slave_failing_mid_run_keeps_the_results_and_closes_every_slave(algorithm):
     calls = []
     a = source("a", calls, lambda t: t)
@@ -474,3 +478,102 @@ def test_chained_parameter_links_are_refused():
     with pytest.raises(SystemValidationError, match=r"parameter links chain through \['b'\]"):
         run(coupling, "jacobi", 0.0, 1.0, 1.0)
     assert all(s.closed for s in slaves)
+
+
+# ------------------------------------------------------------------------------ adaptive
+
+def smooth_pair(calls, **kwargs):
+    """A source sin(3 t) into a sink: the sink's input is the extrapolated source output."""
+    return couple([source("s", calls, lambda t: math.sin(3.0 * t), **kwargs), sink("k", calls)],
+                  [("s", "y", "k", "u")])
+
+
+def test_adaptive_error_estimate_sets_the_steps_and_the_stop_time_is_met():
+    """The order-1 estimate |u_pred - u| ~ h^2 |u''| / 2: steps are short where sin(3t) bends most
+    and long where it is straight; a tighter rtol takes more steps; the last ends at the stop."""
+    counts = {}
+    for rtol in (1e-2, 1e-4):
+        calls = []
+        result = run(smooth_pair(calls), "adaptive", 0.0, 2.0, 1e-3, control=StepControl(rtol=rtol, max_step=0.5))
+        counts[rtol] = len(result.t) - 1
+        assert result.t[0] == 0.0 and result.t[-1] == 2.0 and np.all(result.step_sizes > 0)
+        assert result.rejections.shape == result.step_sizes.shape
+        # the held input is the mean of the linear extrapolation over the step: second-order close
+        # to the true mean of sin(3t) over it
+        t, h = result.t[1:-1], result.step_sizes[1:]
+        true_mean = (np.cos(3 * t) - np.cos(3 * (t + h))) / (3 * h)
+        assert np.max(np.abs(result["k.y"][2:] - true_mean)) < 30 * rtol
+        mid = (result.t[:-1] + result.t[1:]) / 2
+        bend = np.abs(np.sin(3 * mid))                  # |u''| / 9
+        later = mid > 0.3                               # after the start from a one-point history
+        assert result.step_sizes[later & (bend < 0.2)].mean() > 2 * result.step_sizes[later & (bend > 0.9)].mean()
+    assert counts[1e-4] > 5 * counts[1e-2]
+
+
+def test_adaptive_rejects_a_kink_and_rolls_every_slave_back():
+    """A ramp that starts at t = 0.5 makes the extrapolation fail: the step is rejected, every
+    slave is set back to the state taken before it, and the retry is shorter."""
+    calls = []
+    coupling = couple([source("s", calls, lambda t: 50.0 * max(t - 0.5, 0.0)), sink("k", calls)],
+                      [("s", "y", "k", "u")])
+    result = run(coupling, "adaptive", 0.0, 1.0, 1e-2, control=StepControl(max_step=0.2))
+    assert result.rejections.sum() >= 1
+    steps = step_calls(calls)
+    first_rejected = next(i for i, c in enumerate(steps) if c[1] == "set_state")
+    assert {c[0] for c in steps[first_rejected:first_rejected + 2]} == {"s", "k"}
+    retried = [c for c in steps[first_rejected:] if c[1] == "do_step"][:2]
+    earlier = [c for c in steps[:first_rejected] if c[1] == "do_step"][-2:]
+    assert [c[2] for c in retried] == [c[2] for c in earlier] and retried[0][3] < earlier[0][3]
+    live = [len(m.live_states) for m in coupling.slaves.values()]
+    assert live == [0, 0]                                # every state taken was freed
+
+
+def test_adaptive_meets_every_sample_instant():
+    calls = []
+    result = run(smooth_pair(calls), "adaptive", 0.0, 1.0, 1e-3, sample_periods={"k": 0.07},
+                 control=StepControl(rtol=1e-2, max_step=0.5))
+    instants = [k * 0.07 for k in range(1, 15)]
+    assert all(np.min(np.abs(result.t - instant)) < 1e-12 for instant in instants)
+    # a sampled component is given the actual values, not the extrapolation
+    sets = [c[2]["u"] for c in step_calls(calls) if c[:2] == ("k", "set")]
+    assert all(min(abs(u - math.sin(3 * t)) for t in result.t) < 1e-12 for u in sets)
+
+
+def test_adaptive_steps_at_a_fixed_step_when_a_slave_cannot_vary_it():
+    calls = []
+    coupling = smooth_pair(calls)
+    coupling.slaves["s"].can_vary_step = False
+    result = run(coupling, "adaptive", 0.0, 1.0, 0.125)
+    assert result.t.tolist() == [k * 0.125 for k in range(9)] and result.rejections.sum() == 0
+    assert any("'s'" not in w and "s cannot vary the communication step" in w for w in result.warnings)
+
+
+def test_adaptive_without_state_rejects_nothing_and_says_so():
+    calls = []
+    result = run(smooth_pair(calls, can_get_set_state=False), "adaptive", 0.0, 2.0, 0.5,
+                 control=StepControl(rtol=1e-4, max_step=0.5))
+    assert result.rejections.sum() == 0 and not any(c[1] == "get_state" for c in calls)
+    assert any("cannot get/set its state" in w for w in result.warnings)
+    assert any("accepted with an error estimate above 1" in w for w in result.warnings)   # the 0.5 s first step
+
+
+def test_adaptive_failure_keeps_the_results_and_closes_every_slave():
+    calls = []
+    a, b = source("a", calls, lambda t: t), sink("b", calls, fail_at=0.3)
+    with pytest.raises(SimulationError) as err:
+        run(couple([a, b], [("a", "y", "b", "u")]), "adaptive", 0.0, 1.0, 0.01)
+    e = err.value
+    assert e.component == "b" and e.time >= 0.3
+    assert e.result.t[-1] < e.time + 1e-12 and len(e.result.t) == len(e.result["a.y"]) > 2
+    assert a.closed and b.closed and not a.live_states and not b.live_states
+
+
+@pytest.mark.parametrize("control, problem", [
+    (StepControl(rtol=0.0), "rtol = 0.0"), (StepControl(atol=math.nan), "atol = nan"),
+    (StepControl(min_step=1.0, max_step=0.5), "min_step = 1 s is above max_step"),
+    (StepControl(order=4), "order = 4")])
+def test_adaptive_refuses_bad_settings_before_any_call(control, problem):
+    calls = []
+    with pytest.raises(SystemValidationError, match=problem):
+        run(smooth_pair(calls), "adaptive", 0.0, 1.0, 0.1, control=control)
+    assert functions(calls) == [("s", "close"), ("k", "close")]

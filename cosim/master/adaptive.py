@@ -1,0 +1,165 @@
+"""The adaptive algorithm: a variable communication step chosen from a local error estimate.
+
+Over a step from t to t + h every slave steps with its connected inputs held at the mean over
+the step of a polynomial extrapolation (order ``StepControl.order``) through the actual input
+values at the last communication points. After the step the t + h values are propagated through
+direct feed-through in execution order (as the iterative algorithm's first iteration does).
+
+The error estimate of the step is the largest scaled difference between the extrapolated value
+of each connected input at t + h and the value its source actually produced there,
+``|u_pred - u| / (atol + rtol * peak)`` with ``peak`` the largest |u| seen so far (so that a
+signal passing through zero is judged against its own range). Above 1 the step is rejected:
+every slave is rolled back with get/set state and the step retried shorter. The next step is
+h * clip(0.9 e^(-1/(q+1)), 0.2, 2) for the extrapolation order q in use, not above h right
+after a rejection.
+
+Sampled components (a sample period from the system) are met exactly at every sample instant;
+their inputs are given the actual values (they sample them), and inputs fed by them are held
+(piecewise constant), neither counted in the error. Limits: the estimate sees the coupling only
+(each FMU keeps its own integration error); an event inside a step that leaves the interface
+smooth at the communication points is not seen. See docs/master.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.master.coupling import Coupling
+
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 2.0
+# 2-point Gauss-Legendre nodes on [0, 1]: the mean of a cubic over the step, exactly
+_GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
+
+
+@dataclass(frozen=True)
+class StepControl:
+    """Settings of the adaptive algorithm: tolerances of the error estimate (rtol relative to each
+    input's peak, atol [the input's unit]), step bounds [s], extrapolation order (0-3); the first
+    step is the system's step size, within the bounds."""
+
+    rtol: float = 1e-3
+    atol: float = 1e-5
+    min_step: float = 1e-8
+    max_step: float = 0.1
+    order: int = 1
+
+    def problems(self) -> list[str]:
+        """Every setting out of its range, as a sentence naming the setting."""
+        found = [f"{name} = {value!r}: must be a finite number > 0" for name, value in
+                 (("rtol", self.rtol), ("atol", self.atol), ("min_step", self.min_step), ("max_step", self.max_step))
+                 if not (math.isfinite(value) and value > 0)]
+        if not found and self.min_step > self.max_step:
+            found.append(f"min_step = {self.min_step:g} s is above max_step = {self.max_step:g} s")
+        if self.order not in (0, 1, 2, 3):
+            found.append(f"order = {self.order!r}: the extrapolation order must be 0, 1, 2 or 3")
+        return found
+
+    def next_step(self, h: float, error: float, previous: float, order: int, grow: bool = True) -> float:
+        """The step [s] after a step of h with scaled error ``error`` (accepted or not), the
+        accepted step before it having had ``previous``: a PI controller (Gustafsson), which damps
+        the grow-reject cycles of a step at its stability limit. It does not grow unless ``grow``
+        (false right after a rejection)."""
+        k = order + 1.0
+        if error == 0.0:
+            factor = _MAX_FACTOR
+        else:
+            factor = _SAFETY * error ** (-0.7 / k) * max(previous, 1e-4) ** (0.4 / k)
+            factor = min(_MAX_FACTOR, max(_MIN_FACTOR, factor))
+        if not grow:
+            factor = min(factor, 1.0)
+        return min(self.max_step, max(self.min_step, h * factor))
+
+
+def _weights(times: list[float], at: float) -> list[float]:
+    """Lagrange weights of the polynomial through ``times`` [s], evaluated at ``at`` [s]."""
+    weights = []
+    for j, tj in enumerate(times):
+        w = 1.0
+        for i, ti in enumerate(times):
+            if i != j:
+                w *= (at - ti) / (tj - ti)
+        weights.append(w)
+    return weights
+
+
+class AdaptiveCoupling:
+    """The adaptive step over a ``Coupling``: extrapolated inputs, the error estimate, and the
+    history of actual input values it extrapolates from.
+
+    ``sampled`` names the components with a sample period. Call ``attempt(t, h)`` for a step,
+    then ``accept(t + h)`` or roll the slaves back and call ``reject()``.
+    """
+
+    def __init__(self, coupling: Coupling, control: StepControl, sampled: set[str]):
+        self.coupling, self.control = coupling, control
+        self.order_in_use = 0
+        # per component: which connected inputs are extrapolated and counted in the error
+        self.smooth = {n: np.array([n not in sampled and src not in sampled for src, _ in coupling.sources[n]],
+                                   dtype=bool) for n in coupling.order}
+        self.feedthrough = [n for n in coupling.order if getattr(coupling.slaves[n], "has_feedthrough", True)]
+        self.history: list[tuple[float, dict[str, np.ndarray]]] = []
+        self.peak = {n: np.zeros(len(coupling.inputs[n])) for n in coupling.order}
+        self._saved_latest: dict[str, list[float]] = {}
+
+    def start(self, t: float) -> None:
+        """Take the interface values after initialization as the first point of the history."""
+        self.history = [(t, self._actual())]
+        self._update_peaks(self.history[0][1])
+
+    def _actual(self) -> dict[str, np.ndarray]:
+        return {n: np.array(self.coupling.inputs_for(n), dtype=float) for n in self.coupling.order}
+
+    def _update_peaks(self, values: dict[str, np.ndarray]) -> None:
+        for n, v in values.items():
+            np.maximum(self.peak[n], np.abs(v), out=self.peak[n])
+
+    def _extrapolate(self, at: list[float]) -> dict[str, np.ndarray]:
+        """Per component, the mean of the extrapolated inputs over the times ``at`` [s]."""
+        times = [t for t, _ in self.history]
+        weights = np.mean([_weights(times, s) for s in at], axis=0)
+        return {n: sum(w * values[n] for w, (_, values) in zip(weights, self.history)) for n in self.coupling.order}
+
+    def attempt(self, t: float, h: float) -> float:
+        """Step every slave from t over h [s]; return the scaled error estimate of the step."""
+        coupling = self.coupling
+        self._saved_latest = dict(coupling.latest)
+        self.order_in_use = len(self.history) - 1
+        held = self._extrapolate([t + g * h for g in _GAUSS]) if self.order_in_use else self.history[-1][1]
+        current = self.history[-1][1]
+        for n in coupling.order:
+            coupling.set_inputs(n, np.where(self.smooth[n], held[n], current[n]).tolist())
+            coupling.do_step[n](t, h)
+        coupling.latest = {n: coupling.read[n]() for n in coupling.order}
+        for n in self.feedthrough:               # t + h values through direct feed-through, in order
+            coupling.set_inputs(n, coupling.inputs_for(n))
+            coupling.latest[n] = coupling.read[n]()
+        predicted = self._extrapolate([t + h]) if self.order_in_use else current
+        self._end = self._actual()
+        error = 0.0
+        for n in coupling.order:
+            if self.smooth[n].any():
+                scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(self._end[n]))
+                scaled = np.abs(predicted[n] - self._end[n])[self.smooth[n]] / scale[self.smooth[n]]
+                error = max(error, float(np.max(scaled)))
+        return error if math.isfinite(error) else math.inf
+
+    def accept(self, t_end: float) -> None:
+        """Keep the step that ended at ``t_end`` [s]: its actual values join the history."""
+        self.history.append((t_end, self._end))
+        del self.history[:-(self.control.order + 1)]
+        self._update_peaks(self._end)
+
+    def reject(self) -> None:
+        """Forget the step (the caller has rolled the slaves back)."""
+        self.coupling.latest = self._saved_latest
+
+
+def sample_instants_after(t: float, periods: Mapping[str, float], stop: float) -> float:
+    """The first sample instant k * period [s] of any component after ``t`` (within 1e-9 of a
+    period counts as at it), or ``stop`` if none comes before it."""
+    following = [(math.floor(t / p + 1e-9) + 1) * p for p in periods.values()]
+    return min([stop, *following])

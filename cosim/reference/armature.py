@@ -1,0 +1,76 @@
+"""The C vendor motor's equations as a drive of the monolithic reference (docs/fmus/vendor_motor_c.md).
+
+An independent model of a foreign FMU, written from its documented equations, so that a
+co-simulation with that FMU can be checked against a monolithic solution with the same motor:
+
+    L_a di/dt = u - R_a i - k_e w_m,   u = clamp(V_cmd, +-u_max),   w_m = n_gear beta_dot
+    T_m = k_t i,   T_sh = T_m - b_v w_m - T_c tanh(w_m / w_eps)
+    T_out = n_gear T_sh eta^s,   s = sign(T_sh) tanh(w_m / w_eps)
+
+The current limiter (|i| <= i_max) is not modelled: a reference run that reaches it fails.
+Parameters are read from the FMU's model description (start values), not copied.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import NamedTuple
+
+
+class ArmatureDrive(NamedTuple):
+    """The drive quantities at one instant (the paper's Table 3 roles)."""
+
+    M_ox: float       # [N.m] torque on the gimbal axis, T_out
+    V: float          # [V] terminal voltage
+    omega_em: float   # [rad/s] motor speed
+    tau_em: float     # [N.m] electromagnetic torque k_t i
+    current: float    # [A]
+
+
+@dataclass(frozen=True)
+class ArmatureMotor:
+    """The vendor motor's parameters, in SI units (names as in its FMU)."""
+
+    R_a: float      # [Ohm]
+    L_a: float      # [H]
+    k_t: float      # [N.m/A]
+    k_e: float      # [V.s/rad]
+    J_m: float      # [kg.m2]
+    b_v: float      # [N.m.s/rad]
+    T_c: float      # [N.m]
+    w_eps: float    # [rad/s]
+    eta: float      # [1]
+    n_gear: float   # [1]
+    i_max: float    # [A]
+    u_max: float    # [V]
+    i_a0: float     # [A] initial current
+
+    @classmethod
+    def from_fmu(cls, path: str | Path) -> ArmatureMotor:
+        """The start values of the vendor FMU at ``path``."""
+        from fmpy import read_model_description
+
+        starts = {v.name: v.start for v in read_model_description(str(path)).modelVariables}
+        return cls(**{f.name: float(starts[f.name]) for f in fields(cls)})
+
+    @property
+    def reflected_inertia(self) -> float:
+        """Rotor inertia on the gimbal axis, J_m n_gear^2 [kg.m2] (the FMU's J_out)."""
+        return self.J_m * self.n_gear ** 2
+
+    def current_rate(self, current: float, V_cmd: float, beta_dot: float) -> float:
+        """di/dt [A/s] at armature current [A], voltage command [V] and gimbal rate [rad/s]."""
+        u = min(max(V_cmd, -self.u_max), self.u_max)
+        return (u - self.R_a * current - self.k_e * self.n_gear * beta_dot) / self.L_a
+
+    def drive(self, current: float, V_cmd: float, beta_dot: float) -> ArmatureDrive:
+        """The drive quantities at armature current [A], voltage command [V], gimbal rate [rad/s]."""
+        w_m = self.n_gear * beta_dot
+        blend = math.tanh(w_m / self.w_eps)
+        T_m = self.k_t * current
+        T_sh = T_m - self.b_v * w_m - self.T_c * blend
+        s = math.copysign(1.0, T_sh) * blend if T_sh else 0.0
+        return ArmatureDrive(self.n_gear * T_sh * self.eta ** s, min(max(V_cmd, -self.u_max), self.u_max),
+                             w_m, T_m, current)
