@@ -101,6 +101,9 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
         n_steps = step_count(start_time, stop_time, step_size) if fixed_step else 0
         if algorithm == "adaptive" and control.problems():
             raise SystemValidationError([f"adaptive step control: {p}" for p in control.problems()])
+        if not fixed_step and (stop_time - start_time) / control.max_step > MAX_STEPS:
+            raise SystemValidationError([f"{stop_time - start_time:.3g} s in steps of at most {control.max_step:g} s: "
+                                         f"more than {MAX_STEPS:.0e} steps; use a longer max step or a shorter run"])
         if algorithm == "iterative":
             no_state = [n for n in order if not slaves[n].can_get_set_state]
             if no_state:
@@ -162,6 +165,8 @@ def _run_adaptive(coupling: Coupling, recording: _Recording, t0: float, stop_tim
         else:
             event = sample_instants_after(t, periods, stop_time)
             end = event if t + h >= event - control.min_step else t + h
+        if len(recording.times) + rejected > MAX_STEPS:
+            raise SimulationError(f"more than {MAX_STEPS:.0e} steps", None, None, t, recording.result())
         states = {n: slaves[n].get_state() for n in coupling.order} if rollback else {}
         try:
             error = adaptive.attempt(t, end - t)

@@ -2,10 +2,10 @@
 
 The reference integrates ``spacecraft_rhs`` in this process with scipy's DOP853 (rtol = atol =
 1e-12) over each interval where the FMU's inputs are held, so it is the exact zero-order-hold
-solution up to ~1e-12. The FMU's RK4 at 1 ms has a global error O(dt^4): measured <= 5e-10
-over the 2 s sequence below (docs/fmus/spacecraft.md), so outputs are compared to 1e-8, a
-20x margin that any modelling difference (a sign, a term, a parameter) would exceed by orders
-of magnitude.
+solution up to ~1e-12. The FMU integrates with Dormand-Prince 5(4) at its ``tolerance``; the
+comparisons of the equations run it at 1e-12 and compare outputs to 1e-8, which any modelling
+difference (a sign, a term, a parameter) would exceed by orders of magnitude. Its error at the
+default tolerance is measured on its own (``test_error_control_...``).
 """
 
 import math
@@ -25,11 +25,12 @@ OUTPUTS = ["phi", "theta", "psi", "omega_x", "omega_y", "omega_z", "beta", "beta
 ANGLES = [0, 1, 2]        # columns compared modulo 2 pi
 H = 1e-3                  # [s] communication step
 TOL = 1e-8                # see the module docstring
+DEFAULT_TOLERANCE = 1e-6  # the FMU's default ``tolerance``
 
 # a non-trivial configuration: the paper's default couple, C.M. and thrust-point offsets, tilted start
 FMU_PARAMS = {"J_drive": 1.64e-3, "tau_couple_x": 12.64, "y_s": 0.01, "rho_nT_x": 0.005,
               "phi0": 0.05, "theta0": -0.03, "psi0": 3.1, "omega_x0": 0.1, "omega_y0": -0.05,
-              "beta0": 0.01, "beta_dot0": 0.2, "h_rx0": 0.02, "h_ry0": -0.01}
+              "beta0": 0.01, "beta_dot0": 0.2, "h_rx0": 0.02, "h_ry0": -0.01, "tolerance": 1e-12}
 PARAMS = SpacecraftParams(J_drive=1.64e-3, tau_couple_B=(12.64, 0.0, 0.0), y_s=0.01,
                           rho_nT=(0.005, 0.0, 0.0))
 INITIAL = InitialState(phi=0.05, theta=-0.03, psi=3.1, omega_BN_B=(0.1, -0.05, 6.0), beta=0.01,
@@ -99,6 +100,29 @@ def test_matches_physics_with_tabulated_inputs_and_runs_its_own_cosim(fmus):
     assert [(status, "triangle inequality" in text) for status, _, text in result["messages"]] == [(1, True)]
 
 
+@pytest.mark.parametrize("h", [1e-3, 1e-2, 0.1])
+def test_error_control_at_the_default_tolerance_for_short_and_long_steps(fmus, h):
+    """At the default tolerance the error over the 2 s tabulated sequence stays within 50 x the
+    tolerance whatever the communication step, and the internal step follows the dynamics: long
+    communication steps cost fewer right-hand sides per simulated second (measured: about 7000,
+    700 and 170 per s at 1 ms, 10 ms and 0.1 s)."""
+    per_hold, n_holds = round(0.1 / h), 20
+    steps = [[i * h, h, held_inputs(i // per_hold)] for i in range(per_hold * n_holds)]
+    result = run_fmu(fmus["spacecraft"], steps, params={**FMU_PARAMS, "tolerance": DEFAULT_TOLERANCE}, extra=r'''
+more = {"counts": f.fmu.getInteger([f.vr["rhs_evaluations"], f.vr["rejected_steps"]])}
+''')
+    exact = reference([(k * 0.1, 100, held_inputs(k), None) for k in range(n_holds)])
+    every = round(h / H)
+    diff = np.array(result["rows"]) - exact[every - 1::every]
+    diff[:, ANGLES] = np.angle(np.exp(1j * diff[:, ANGLES]))
+    error = np.max(np.abs(diff))
+    evaluations, rejected = result["counts"]
+    print(f"h = {h:g} s: max output error {error:.2e}, {evaluations / 2.0:.0f} right-hand sides per "
+          f"simulated second, {rejected} internal steps rejected")
+    assert error < 50 * DEFAULT_TOLERANCE
+    assert evaluations / 2.0 < {1e-3: 7500, 1e-2: 1000, 0.1: 400}[h]
+
+
 def test_outputs_valid_after_initialization_and_no_feedthrough(fmus):
     result = run_fmu(fmus["spacecraft"], [], extra=r'''
 f.set({"M_ox": 5.0, "tau_rx": -0.2, "tau_ry": 0.2})      # no doStep: outputs must not move
@@ -165,7 +189,8 @@ emit({"first": first, "again": again, "restored": restored})
 @pytest.mark.parametrize("name, value, shown", [
     ("m_s", -1.0, "m_s = -1.0"), ("m_n", 0.0, "m_n = 0.0"), ("I_s2", -10.0, "I_s2 = -10.0"),
     ("I_n1", math.nan, "'I_n1' = nan kg.m2"), ("z_n", -0.2, "z_n = -0.2"),
-    ("T_b", -1.0, "'T_b' = -1.0 s"), ("max_substep", 0.0, "'max_substep' = 0.0 s"),
+    ("T_b", -1.0, "'T_b' = -1.0 s"), ("max_internal_step", 0.0, "'max_internal_step' = 0.0 s"),
+    ("tolerance", -1e-6, "'tolerance' = -1e-06"),
 ])
 def test_bad_parameter_fails_initialization_with_logged_reason(fmus, name, value, shown):
     result = run_isolated(HARNESS + r'''

@@ -1,6 +1,7 @@
 """tvc-cosim run and validate on the built paper system."""
 
 import json
+import re
 
 import numpy as np
 
@@ -15,10 +16,13 @@ def test_run_json_matches_the_paper_command_shape(paper_build, tmp_path, capsys)
     result = json.loads(capsys.readouterr().out)
     assert set(result) == {"table2", "table3", "reading"}
     assert set(result["table3"]) == {"V_max_V", "omega_em_max_rad_s", "tau_em_max_Nm", "I_em_max_A"}
-    assert result["reading"]["algorithm"] == "iterative" and result["reading"]["step_size_s"] == 1e-3
+    reading = result["reading"]
+    assert reading["algorithm"] == "adaptive" and reading["step_control"]["rtol"] == 1e-3
+    assert 0 < reading["step_size_min_s"] < reading["step_size_max_s"] <= 0.1
     header = csv.read_text().splitlines()[0]
     assert header.startswith("t [s],spacecraft.phi [rad]") and "gimbal_motor.current [A]" in header
-    assert len(np.loadtxt(csv, delimiter=",", skiprows=1)) == 1001
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert len(rows) == reading["steps"] + 1 and rows[-1, 0] == 1.0
 
 
 def test_run_with_overrides_changes_the_result(paper_build, capsys):
@@ -32,11 +36,25 @@ def test_run_with_overrides_changes_the_result(paper_build, capsys):
 def test_failed_run_writes_the_results_so_far(paper_build, tmp_path, capsys):
     ssd = write_ssd(faulty_system(paper_build), paper_build / "faulty.ssd")
     csv = tmp_path / "partial.csv"
-    code = main(["run", str(ssd), "--set", "faulty.u=1", "--set", "faulty.t_nan=0.5", "--out", str(csv)])
+    code = main(["run", str(ssd), "--algorithm", "gauss-seidel", "--set", "faulty.u=1", "--set", "faulty.t_nan=0.5",
+                 "--out", str(csv)])
     err = capsys.readouterr().err
     assert code == 1
     assert "component 'faulty'" in err and "variable 'y_lag'" in err and "t = 0.51 s" in err
     assert len(np.loadtxt(csv, delimiter=",", skiprows=1)) == 51
+
+
+def test_failed_adaptive_run_names_the_failure_and_keeps_the_results(paper_build, tmp_path, capsys):
+    """Nothing is connected, so the adaptive steps grow to the largest step: the NaN from
+    t = 0.5 s is named at the first point after it, every point before it kept."""
+    ssd = write_ssd(faulty_system(paper_build), paper_build / "faulty.ssd")
+    csv = tmp_path / "partial.csv"
+    code = main(["run", str(ssd), "--set", "faulty.u=1", "--set", "faulty.t_nan=0.5", "--out", str(csv)])
+    err = capsys.readouterr().err
+    assert code == 1 and "component 'faulty'" in err and "variable 'y_lag'" in err
+    rows = np.loadtxt(csv, delimiter=",", skiprows=1)
+    failed_at = float(re.search(r"t = ([0-9.e+-]+) s", err).group(1))
+    assert 0.4 <= rows[-1, 0] <= 0.5 < failed_at <= rows[-1, 0] + 0.1 + 1e-9 and np.isfinite(rows).all()
 
 
 def test_bad_system_exits_2_with_every_problem(tmp_path, capsys):
@@ -59,7 +77,8 @@ def test_validate_json_and_plot(paper_build, tmp_path, capsys):
 
 def test_a_system_without_the_paper_signals_prints_every_output(paper_build, capsys):
     ssd = write_ssd(faulty_system(paper_build), paper_build / "plain.ssd")
-    assert main(["run", str(ssd), "--set", "faulty.u=2", "--stop", "0.5", "--json"]) == 0
+    assert main(["run", str(ssd), "--algorithm", "gauss-seidel", "--set", "faulty.u=2", "--stop", "0.5",
+                 "--json"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert set(result) == {"summary", "reading"}
     lag = result["summary"]["faulty.y_lag"]

@@ -1,12 +1,17 @@
 """The C vendor motor replaces ours by editing the system description alone."""
 
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
+from cosim.catalog.scenarios import paper_scenario
 from cosim.master import read_system, simulate, write_ssd
 from cosim.master.system import NS
 from cosim.paper.cosimulation import trajectory
+from cosim.reference.armature import ArmatureMotor
+from cosim.reference.monolithic import simulate_reference
 from cosim.tools.systems import vendor_motor_system
 
 BURN = 10.0    # [s] the Table 3 peaks all fall in the first 2 s of the burn
@@ -47,3 +52,20 @@ def test_both_motors_hold_the_thrust_vector_and_their_table3_compare(systems):
         assert t3_vendor[key] == pytest.approx(t3_ours[key], rel=0.2), key
     assert t3_vendor["V_max_V"] > 1.05 * t3_ours["V_max_V"]      # eta = 0.9 asks for more voltage
     assert t2_vendor["delta_ft_max_deg"] == pytest.approx(t2_ours["delta_ft_max_deg"], rel=0.05)
+
+
+def test_adaptive_run_with_the_vendor_motor_matches_a_reference_with_its_armature(systems, paper_build):
+    """The vendor motor's L-R armature (L/R = 0.44 ms) is a state the master cannot see: held
+    inputs make its current lag. The default adaptive run still lands within 0.5 % of every
+    Table 2/3 figure of the monolithic loop with the same motor equations (measured worst:
+    +0.22 %, beta_ddot_m)."""
+    _, vendor = systems
+    burn = 50.0
+    cosim = trajectory(simulate(vendor, stop_time=burn), vendor.signals)
+    motor = ArmatureMotor.from_fmu(paper_build / "vendor_motor.fmu")
+    reference = simulate_reference(replace(paper_scenario(), T_b=burn), armature=motor,
+                                   t_eval=np.arange(round(burn / 1e-3) + 1) * 1e-3)
+    for table in ("table2", "table3"):
+        ours, theirs = getattr(cosim, table)(), getattr(reference, table)()
+        for key, value in theirs.items():
+            assert ours[key] == pytest.approx(value, rel=0.005), key
