@@ -2,13 +2,15 @@
 
 Prints measured wall times and ratios (not a test; run ``python benchmarks/bench_master.py``):
 
-1. the 50 s paper burn at 1 ms: our master (Gauss-Seidel and Jacobi), libcosim on the same SSP
-   (``numWorkerThreads="0"``: serial), and the monolithic reference;
-2. the master's overhead per macro step on a trivial two-FMU loop, against libcosim.
+1. the 50 s paper burn with the default adaptive algorithm against the monolithic reference,
+   side by side: steps, rejections, FMU calls and the time per call;
+2. the same burn at a fixed 1 ms: our master (Gauss-Seidel and Jacobi) and libcosim on the same
+   SSP (``numWorkerThreads="0"``: serial);
+3. the master's overhead per macro step on a trivial two-FMU loop, against libcosim.
 
 libcosim runs in a fresh interpreter (cosim.tools.isolated.run_isolated), our master in this process.
-Targets (issue 4): master <= 1.2x libcosim on the paper system and <= 2x on the trivial loop;
-the 50 s burn at 1 ms in under 5 s.
+Targets (issue 11): the default run <= 2x the reference and under 3 s; Gauss-Seidel at 1 ms
+<= 1.1x libcosim; the trivial loop <= 1.5x libcosim per step.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,6 +26,7 @@ sys.path.insert(0, str(ROOT))
 
 from cosim.catalog.scenarios import paper_scenario  # noqa: E402
 from cosim.master import read_system, simulate, write_ssd  # noqa: E402
+from cosim.master.fmu_slave import FmuSlave  # noqa: E402
 from cosim.master.system import Component, Connection, Connector, System  # noqa: E402
 from cosim.reference.monolithic import simulate_reference  # noqa: E402
 from cosim.tools.fmu_build import build_fmus  # noqa: E402
@@ -49,6 +53,39 @@ def timed(function, *args, **kwargs) -> float:
     return time.perf_counter() - start
 
 
+def counted_calls(system: System) -> Counter:
+    """FMU calls of a default run, by kind: every reader, writer, stepper and state call is
+    wrapped with a counter (a separate run: the wrappers cost time)."""
+    counts: Counter = Counter()
+    originals = {name: getattr(FmuSlave, name) for name in
+                 ("make_reader", "make_writer", "make_stepper", "get_state", "set_state", "free_state")}
+
+    def wrap_factory(name):
+        def factory(self, *args):
+            function = originals[name](self, *args)
+
+            def counted(*call_args):
+                counts[name.removeprefix("make_")] += 1
+                return function(*call_args)
+            return counted
+        return factory
+
+    def wrap_call(name):
+        def call(self, *args):
+            counts[name] += 1
+            return originals[name](self, *args)
+        return call
+
+    try:
+        for name in originals:
+            setattr(FmuSlave, name, wrap_factory(name) if name.startswith("make_") else wrap_call(name))
+        simulate(system, stop_time=BURN)
+    finally:
+        for name, original in originals.items():
+            setattr(FmuSlave, name, original)
+    return counts
+
+
 def trivial_loop(fmu: Path, folder: Path) -> System:
     """Two test FMUs (first-order lags, no feed-through) in a loop: almost no work per step.
 
@@ -72,17 +109,30 @@ def main() -> None:
         loop = trivial_loop(out / "faulty.fmu", out)
         write_ssd(loop, out / "trivial_loop.ssd")
 
-        print(f"Paper burn: {BURN:g} s at h = {STEP * 1e3:g} ms ({int(BURN / STEP)} steps)")
+        print(f"Paper burn: {BURN:g} s, the default run (adaptive) against the monolithic reference")
+        started = time.perf_counter()
+        default = simulate(paper, stop_time=BURN)
+        ours = time.perf_counter() - started
+        reference = timed(simulate_reference, paper_scenario())
+        calls = counted_calls(paper)
+        total = sum(calls.values())
+        h = default.step_sizes
+        print(f"  tvc-cosim run (adaptive)        {ours:7.2f} s   {ours / reference:5.2f} x the reference")
+        print(f"  monolithic reference (DOP853)   {reference:7.2f} s")
+        print(f"  {len(h)} steps ({int(default.rejections.sum())} rejected), h from {h.min():.2e} to {h.max():.2e} s")
+        print(f"  {total} FMU calls ({', '.join(f'{k} {v}' for k, v in sorted(calls.items()))}): "
+              f"{ours / total * 1e6:.1f} us per call")
+        print("  target: <= 2 x the reference, under 3 s")
+
+        print(f"\nPaper burn: {BURN:g} s at a fixed h = {STEP * 1e3:g} ms ({int(BURN / STEP)} steps)")
         ours_gs = timed(simulate, paper, "gauss-seidel", stop_time=BURN, step_size=STEP)
         ours_j = timed(simulate, paper, "jacobi", stop_time=BURN, step_size=STEP)
         theirs = run_isolated(LIBCOSIM, {"ssd": str(out / "ssp" / "SystemStructure.ssd"), "stop": BURN},
-                              timeout=600)["seconds"]
-        reference = timed(simulate_reference, paper_scenario())
+                              timeout=900)["seconds"]
         print(f"  tvc-cosim master, Gauss-Seidel  {ours_gs:7.2f} s   {ours_gs / theirs:5.2f} x libcosim")
         print(f"  tvc-cosim master, Jacobi        {ours_j:7.2f} s   {ours_j / theirs:5.2f} x libcosim")
         print(f"  libcosim (serial)               {theirs:7.2f} s")
-        print(f"  monolithic reference (DOP853)   {reference:7.2f} s   {reference / theirs:5.2f} x libcosim")
-        print("  target: master <= 1.2 x libcosim, burn < 5 s")
+        print("  target: Gauss-Seidel <= 1.1 x libcosim")
 
         print(f"\nTrivial two-FMU loop: {LOOP_STEPS} steps")
         ours = timed(simulate, loop, "jacobi")
@@ -90,7 +140,7 @@ def main() -> None:
                               timeout=600)["seconds"]
         print(f"  tvc-cosim master (Jacobi)  {ours / LOOP_STEPS * 1e6:7.1f} us/step")
         print(f"  libcosim (serial)          {theirs / LOOP_STEPS * 1e6:7.1f} us/step")
-        print(f"  ratio                      {ours / theirs:7.2f} x   (target <= 2 x)")
+        print(f"  ratio                      {ours / theirs:7.2f} x   (target <= 1.5 x)")
 
 
 if __name__ == "__main__":

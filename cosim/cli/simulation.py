@@ -123,35 +123,51 @@ def describe_steps(result) -> str:
             f"h from {h.min():.3g} to {h.max():.3g} s")
 
 
-def parse_steps(text: str) -> list[float]:
-    """``--steps 0.01,0.005`` as macro steps [s], each finite and > 0."""
+def parse_numbers(text: str, option: str, example: str) -> list[float]:
+    """``--steps 0.01,0.005`` (or ``--rtols``) as numbers, each finite and > 0."""
     try:
-        steps = [float(item) for item in text.split(",") if item.strip()]
+        numbers = [float(item) for item in text.split(",") if item.strip()]
     except ValueError:
-        raise UsageError(f"--steps expects comma-separated step sizes in seconds, e.g. 0.01,0.005; "
-                         f"got {text!r}") from None
-    if not steps or not all(math.isfinite(h) and h > 0 for h in steps):
-        raise UsageError(f"--steps: every step size must be a finite number > 0 s; got {text!r}")
-    return steps
+        raise UsageError(f"{option} expects comma-separated numbers, e.g. {example}; got {text!r}") from None
+    if not numbers or not all(math.isfinite(x) and x > 0 for x in numbers):
+        raise UsageError(f"{option}: every value must be a finite number > 0; got {text!r}")
+    return numbers
+
+
+def parse_algorithms(text: str) -> list[str]:
+    """``--algorithms adaptive,gauss-seidel`` as a list of known algorithms."""
+    chosen = [item.strip() for item in text.split(",") if item.strip()]
+    unknown = [a for a in chosen if a not in ALGORITHMS]
+    if unknown or not chosen:
+        raise UsageError(f"--algorithms: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
+                         f"choose from {', '.join(ALGORITHMS)}")
+    return chosen
 
 
 def cmd_validate(args) -> int:
-    from cosim.paper.validate import DEFAULT_STEPS, convergence, plot_convergence
+    from cosim.paper.validate import (
+        DEFAULT_RTOLS,
+        DEFAULT_STEPS,
+        DEFAULT_STOP,
+        accuracy,
+        format_accuracy,
+        plot_accuracy,
+    )
 
-    steps = parse_steps(args.steps) if args.steps else DEFAULT_STEPS
+    steps = parse_numbers(args.steps, "--steps", "0.01,0.005") if args.steps else DEFAULT_STEPS
+    rtols = parse_numbers(args.rtols, "--rtols", "1e-2,1e-3") if args.rtols else DEFAULT_RTOLS
+    algorithms = parse_algorithms(args.algorithms) if args.algorithms else ALGORITHMS
+    stop = DEFAULT_STOP if args.stop is None else args.stop
+    if not (math.isfinite(stop) and stop > 0):
+        raise UsageError(f"--stop {args.stop}: give a finite stop time > 0 s")
     check_writable(args.plot, "--plot")
-    report = convergence(_system_path(args), steps, args.algorithm, args.stop)
+    report = accuracy(_system_path(args), algorithms, steps, rtols, stop)
     if args.plot:
-        report["plot"] = str(plot_convergence(report, args.plot))
+        report["plot"] = str(plot_accuracy(report, args.plot))
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
-    names = list(report["max_error"])
-    print(f"max |co-simulation - reference| over {report['stop_time_s']:g} s, {report['algorithm']}")
-    print(f"{'h [ms]':>8s} " + " ".join(f"{n + ' [' + report['units'][n] + ']':>16s}" for n in names))
-    for i, h in enumerate(report["steps_s"]):
-        print(f"{h * 1e3:8.3g} " + " ".join(f"{report['max_error'][n][i]:16.3e}" for n in names))
-    print(f"{'order':>8s} " + " ".join(f"{report['order'][n]:16.2f}" for n in names))
+    print(format_accuracy(report))
     if args.plot:
         print(f"wrote {report['plot']}")
     return 0
@@ -196,11 +212,14 @@ def register(subparsers) -> None:
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
     run.set_defaults(func=cmd_run)
 
-    val = subparsers.add_parser("validate", help="co-simulation against the monolithic reference, by macro step")
+    val = subparsers.add_parser("validate", help="co-simulation against the monolithic reference: error "
+                                "against each algorithm's step or tolerance, and against its cost")
     val.add_argument("system", nargs="?", help=f"the paper system (default: {DEFAULT_BUILD_DIR}/tvc_paper.ssp)")
-    val.add_argument("--steps", help="comma-separated macro steps [s] (default: 0.01,0.005,0.002,0.001,0.0005)")
-    val.add_argument("--algorithm", choices=ALGORITHMS, default="gauss-seidel")
-    val.add_argument("--stop", type=float, help="stop time [s] (default: the system's)")
-    val.add_argument("--plot", metavar="PNG", help="write the log-log error plot to PNG")
+    val.add_argument("--algorithms", help=f"comma-separated (default: {','.join(ALGORITHMS)})")
+    val.add_argument("--steps", help="fixed-step algorithms: comma-separated steps [s] "
+                                      "(default: 0.01,0.005,0.002,0.001)")
+    val.add_argument("--rtols", help="adaptive: comma-separated rtol values (default: 1e-2,3e-3,1e-3,3e-4)")
+    val.add_argument("--stop", type=float, help="stop time [s] (default: 10, after every Table 2/3 peak)")
+    val.add_argument("--plot", metavar="PNG", help="write the error plots to PNG")
     val.add_argument("--json", action="store_true")
     val.set_defaults(func=cmd_validate)

@@ -86,8 +86,7 @@ def iterative_step(coupling: Coupling, t: float, h: float, tolerance: float, max
         variable = coupling.inputs[worst][int(np.argmax(scaled[worst]))]
         raise NotConverged(f"no fixed point within {max_iterations} iterations", worst, variable)
     finally:
-        for n in order:
-            slaves[n].free_state(states[n])
+        coupling.free_states(states)
 
 
 STEPS = {"jacobi": jacobi_step, "gauss-seidel": gauss_seidel_step, "iterative": iterative_step}

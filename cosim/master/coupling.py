@@ -4,9 +4,10 @@ exchange between steps."""
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 
-from cosim.master.errors import SystemValidationError
+from cosim.master.errors import FmuCallError, SystemValidationError
 from cosim.master.slave import Slave
 from cosim.master.system import Connection
 
@@ -84,6 +85,15 @@ class Coupling:
         if len(values):
             self.write[name](values)
             self.current_inputs[name] = values
+
+    def free_states(self, states: Mapping) -> None:
+        """Free the snapshots ``states`` (component -> state). Called while an exception is on its
+        way (a ``finally`` after a failed call), a failing fmi2FreeFMUstate is ignored, so that it
+        does not hide the failure that matters."""
+        failing = sys.exc_info()[1] is not None
+        for name, state in states.items():
+            with contextlib.suppress(*((FmuCallError,) if failing else ())):
+                self.slaves[name].free_state(state)
 
     def close(self) -> None:
         """Close every slave; one failing to close does not keep the others open."""

@@ -180,8 +180,7 @@ def _run_adaptive(coupling: Coupling, recording: _Recording, t0: float, stop_tim
         except FmuCallError as err:
             raise SimulationError(str(err), err.instance, None, t, recording.result(), err.log) from None
         finally:
-            for n, state in states.items():
-                slaves[n].free_state(state)
+            coupling.free_states(states)
         proposal = control.next_step(end - t, error, previous, adaptive.order_in_use, grow=not rejected)
         if retry:
             rejected += 1

@@ -143,10 +143,18 @@ def _write_rows(path: Path, header: list[str], rows: list[dict]) -> None:
     os.replace(tmp, path)
 
 
+#: [s] how long a sweep tries to reach a given scheduler
+SCHEDULER_TIMEOUT = 10.0
+
+
 def _client(scheduler: str | None, workers: int):
     from distributed import Client, LocalCluster
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+        except (OSError, TimeoutError) as err:
+            raise SweepError(f"cannot reach the dask scheduler at {scheduler!r} within {SCHEDULER_TIMEOUT:g} s "
+                             f"({type(err).__name__}: {err}); is it running, and is the address right?") from None
     if workers < 1:
         raise SweepError(f"workers = {workers}: a local cluster needs at least 1 worker process")
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,

@@ -1,7 +1,12 @@
 """tvc-cosim run and validate on the built paper system."""
 
 import json
+import os
+import pty
 import re
+import select
+import subprocess
+import sys
 
 import numpy as np
 
@@ -64,14 +69,13 @@ def test_bad_system_exits_2_with_every_problem(tmp_path, capsys):
 
 
 def test_validate_json_and_plot(paper_build, tmp_path, capsys):
-    png = tmp_path / "convergence.png"
-    assert main(["validate", str(paper_build / "tvc_paper.ssp"), "--steps", "0.004,0.002", "--stop", "2",
-                 "--json", "--plot", str(png)]) == 0
+    png = tmp_path / "accuracy.png"
+    assert main(["validate", str(paper_build / "tvc_paper.ssp"), "--algorithms", "adaptive,jacobi",
+                 "--steps", "0.004", "--rtols", "1e-2", "--stop", "1", "--json", "--plot", str(png)]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["steps_s"] == [0.004, 0.002]
-    assert set(report["max_error"]) == {"phi", "theta", "beta", "delta_FT", "V"}
-    assert all(len(v) == 2 for v in report["max_error"].values())
-    assert set(report["order"]) == set(report["max_error"])
+    assert [(r["algorithm"], r["setting"]) for r in report["runs"]] == [("adaptive", 1e-2), ("jacobi", 0.004)]
+    assert all(set(r["max_error"]) == {"phi", "theta", "beta", "delta_FT", "V"} for r in report["runs"])
+    assert report["runs"][1]["fmu_steps"] == 3 * 250
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -99,3 +103,32 @@ def test_missing_step_and_stop_name_where_they_come_from(paper_build, capsys):
     for stop in ("nan", "inf", "1e12"):
         assert main(["run", str(ssd), "--set", "faulty.u=1", "--step", "0.01", "--stop", stop]) == 2
         assert "Traceback" not in capsys.readouterr().err
+
+
+def run_on_a_terminal(args):
+    """``tvc-cosim`` in a subprocess whose stderr is a pseudo-terminal; returns (exit code, stderr)."""
+    primary, secondary = pty.openpty()
+    process = subprocess.run([sys.executable, "-m", "cosim.cli", *args], stderr=secondary,
+                             stdout=subprocess.DEVNULL, timeout=300)
+    os.close(secondary)
+    chunks = []
+    while select.select([primary], [], [], 0.2)[0]:
+        try:
+            chunk = os.read(primary, 65536)
+        except OSError:                      # the terminal closed
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(primary)
+    return process.returncode, b"".join(chunks).decode()
+
+
+def test_run_shows_a_progress_bar_on_a_terminal_unless_quiet(paper_build):
+    paper = str(paper_build / "tvc_paper.ssp")
+    code, err = run_on_a_terminal(["run", paper, "--stop", "2"])
+    assert code == 0
+    final = err.replace("\r\n", "\n").split("\r")[-1]
+    assert re.search(r"\[#{30}\] t = 2\.000 of 2 s, \d+ steps, \d+ steps/s", final), err
+    code, err = run_on_a_terminal(["run", paper, "--stop", "2", "--quiet"])
+    assert code == 0 and "steps/s" not in err

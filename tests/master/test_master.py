@@ -105,12 +105,12 @@ def test_parameter_link_sets_drive_inertia_from_the_motor(paper):
     """The motor's J_reflected = J_rotor N_g^2 reaches the spacecraft's J_drive at initialization."""
     import copy
     J_rotor = 1e-3                                         # 61x the catalog rotor: J_drive = 0.1
-    linked = simulate(paper, stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor})
+    linked = simulate(paper, "gauss-seidel", stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor})
     unlinked = copy.deepcopy(paper)
     unlinked.parameter_links = []
-    explicit = simulate(unlinked, stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor,
+    explicit = simulate(unlinked, "gauss-seidel", stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor,
                                                             "spacecraft.J_drive": J_rotor * 10.0 ** 2})
-    stale = simulate(unlinked, stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor})
+    stale = simulate(unlinked, "gauss-seidel", stop_time=0.2, overrides={"gimbal_motor.J_rotor": J_rotor})
     assert np.array_equal(linked["spacecraft.beta"], explicit["spacecraft.beta"])
     assert not np.allclose(linked["spacecraft.beta"], stale["spacecraft.beta"], rtol=1e-3)
 
@@ -184,7 +184,7 @@ def test_misnamed_override_is_named(paper):
 def test_nan_output_names_component_variable_and_time(paper_build, monkeypatch, tmp_path):
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
     with pytest.raises(SimulationError) as err:
-        simulate(faulty_system(paper_build, t_nan=0.5), overrides={"faulty.u": 1.0})
+        simulate(faulty_system(paper_build, t_nan=0.5), "gauss-seidel", overrides={"faulty.u": 1.0})
     e = err.value
     assert (e.component, e.variable) == ("faulty", "y_lag") and e.time == pytest.approx(0.51)
     assert len(e.result.t) == 51 and np.all(np.isfinite(e.result["faulty.y_lag"]))
@@ -194,7 +194,7 @@ def test_nan_output_names_component_variable_and_time(paper_build, monkeypatch, 
 def test_fmu_failing_mid_run_keeps_the_results(paper_build, monkeypatch, tmp_path):
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
     with pytest.raises(SimulationError) as err:
-        simulate(faulty_system(paper_build, t_fatal=0.305), overrides={"faulty.u": 1.0})
+        simulate(faulty_system(paper_build, t_fatal=0.305), "gauss-seidel", overrides={"faulty.u": 1.0})
     e = err.value                       # the step from 0.30 to 0.31 s fails
     assert e.component == "faulty" and e.time == pytest.approx(0.30)
     assert "fatal" in str(e) and "fmi2DoStep" in str(e)
@@ -202,6 +202,17 @@ def test_fmu_failing_mid_run_keeps_the_results(paper_build, monkeypatch, tmp_pat
     assert e.result["faulty.y_lag"][-1] == pytest.approx(1 - 0.99 ** 30)
     assert any("deliberate exception" in line for line in e.fmu_log) and "deliberate exception" in str(e)
     assert not list(tmp_path.glob("tvc_faulty_*"))
+
+
+@pytest.mark.parametrize("algorithm", ["adaptive", "iterative"])
+def test_a_fatal_step_under_rollback_is_named_not_the_freed_state(paper_build, algorithm):
+    """The algorithms with rollback free the state they took before the step; after an fmi2Fatal
+    that free fails too, and must not hide the step's failure."""
+    with pytest.raises(SimulationError) as err:
+        simulate(faulty_system(paper_build, t_fatal=0.305), algorithm, overrides={"faulty.u": 1.0})
+    e = err.value
+    assert e.component == "faulty" and "fmi2DoStep returned fatal" in str(e) and e.time < 0.305
+    assert e.result.t[-1] <= 0.305 and len(e.result.t) > 2
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "iterative"])
@@ -254,7 +265,7 @@ def test_parameter_binding_from_an_ssv_file(paper_build, tmp_path):
     (tmp_path / "faulty.ssd").write_text(text)
     system = read_system(tmp_path / "faulty.ssd")
     assert system.components["faulty"].parameters == {"bias": 2.0}
-    result = simulate(system, overrides={"faulty.u": 0.0})
+    result = simulate(system, "gauss-seidel", overrides={"faulty.u": 0.0})
     assert result["faulty.y_lag"][-1] == pytest.approx(2.0 * (1 - 0.99 ** 100))
 
 
