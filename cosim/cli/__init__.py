@@ -1,7 +1,7 @@
 """Command line: ``tvc-cosim paper | linearize | build | run | validate | size | sweep``.
 
 One module per command group; each adds its subcommands with ``register``. Library errors
-(``CosimError``) end as ``error: ...`` on stderr with exit code 2, never as a traceback.
+(``CosimError``) end as one line ``error: ...`` on stderr with exit code 2, never as a traceback.
 """
 
 from __future__ import annotations
@@ -37,5 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (CosimError, UsageError) as err:
-        print(f"error: {err}", file=sys.stderr)
+        one_line = getattr(err, "one_line", None)        # a list of problems (SystemValidationError)
+        message = one_line() if one_line else " ".join(str(err).split("\n"))
+        print(f"error: {message}", file=sys.stderr)
         return 2

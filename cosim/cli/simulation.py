@@ -51,11 +51,12 @@ def cmd_run(args) -> int:
             if bar is not None and bar.steps:
                 bar.close()
     except SystemValidationError as err:
-        print(f"error: {err}", file=sys.stderr)
+        hints = []
         if any(problem.startswith("override") for problem in err.problems):
-            print("overrides are given as --set COMPONENT.VARIABLE=VALUE", file=sys.stderr)
+            hints.append("overrides are given as --set COMPONENT.VARIABLE=VALUE")
         if any(problem.startswith(("step size", "stop time")) for problem in err.problems):
-            print("the command line gives them as --step H and --stop T [s]", file=sys.stderr)
+            hints.append("the command line gives them as --step H and --stop T [s]")
+        print("error: " + "; ".join([err.one_line(), *hints]), file=sys.stderr)
         return 2
     except SimulationError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -1,10 +1,11 @@
-"""Co-simulation master on fmpy: SSP system structures, checks, Jacobi / Gauss-Seidel / iterative.
+"""Co-simulation master on fmpy: SSP system structures, checks, adaptive / Jacobi / Gauss-Seidel /
+iterative.
 
 Python API::
 
     from cosim.master import read_system, simulate
     system = read_system("tvc_paper.ssp")
-    result = simulate(system, algorithm="gauss-seidel", stop_time=50.0, step_size=1e-3)
+    result = simulate(system, stop_time=50.0)     # adaptive; or algorithm="gauss-seidel", step_size=1e-3
     result.t, result["spacecraft.delta_FT"]      # numpy arrays [s], [rad]
 
 Your own slaves (anything with the methods of ``Slave``) run through the same loop::
@@ -15,8 +16,9 @@ Your own slaves (anything with the methods of ``Slave``) run through the same lo
 
 Modules: ``system`` (data model), ``ssp`` (SSP files), ``checks`` (system against FMUs), ``graph``
 (execution order), ``slave`` (the Slave protocol), ``fmu_slave`` (FMUs through fmpy), ``coupling``
-(slaves joined by connections), ``algorithms`` (the step functions), ``execution`` (the time loop
-and ``simulate``), ``result``, ``errors``.
+(slaves joined by connections), ``algorithms`` (the fixed-step functions), ``adaptive`` (the
+adaptive algorithm's step, error estimate and step control), ``execution`` (the time loops and
+``simulate``), ``result``, ``errors``.
 """
 
 from cosim.master.algorithms import ALGORITHMS

@@ -25,11 +25,10 @@ MAX_ITERATIONS = 20     # iterative: iterations per step before NotConverged
 
 def jacobi_step(coupling: Coupling, t: float, h: float, tolerance: float, max_iterations: int) -> int:
     """All slaves step from t with the inputs of t; then every output is read and every input set."""
-    for name in coupling.order:
-        coupling.do_step[name](t, h)
-    coupling.latest = {n: coupling.read[n]() for n in coupling.order}
-    for name in coupling.order:
-        coupling.set_inputs(name, coupling.inputs_for(name))
+    for step in coupling.do_step.values():
+        step(t, h)
+    coupling.latest = {n: read() for n, read in coupling.read.items()}
+    coupling.exchange()
     return 1
 
 

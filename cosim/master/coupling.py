@@ -38,6 +38,7 @@ class Coupling:
             self.sources[c.end_element].append((c.start_element,
                                                 self.outputs[c.start_element].index(c.start_connector)))
         self.read, self.write, self.do_step = {}, {}, {}
+        self._feeds: list = []          # (name, writer, sources) of the slaves with connected inputs
         self.latest = {}
         self.current_inputs = {}
         self.increments = {}
@@ -69,6 +70,7 @@ class Coupling:
         self.read = {n: self.slaves[n].make_reader(self.outputs[n]) for n in self.order}
         self.write = {n: self.slaves[n].make_writer(self.inputs[n]) for n in self.order}
         self.do_step = {n: self.slaves[n].make_stepper() for n in self.order}
+        self._feeds = [(n, self.write[n], self.sources[n]) for n in self.order if self.sources[n]]
         self.latest = {n: self.read[n]() for n in self.order}
         for _ in self.order:
             for name in self.order:
@@ -79,6 +81,15 @@ class Coupling:
         """The newest values of the outputs connected to ``name``'s inputs."""
         latest = self.latest
         return [latest[src][i] for src, i in self.sources[name]]
+
+    def exchange(self) -> None:
+        """Set every slave's connected inputs to the newest outputs of their sources, in execution
+        order (one pass: what Jacobi does after every step)."""
+        latest, current = self.latest, self.current_inputs
+        for name, write, sources in self._feeds:
+            values = [latest[src][i] for src, i in sources]
+            write(values)
+            current[name] = values
 
     def set_inputs(self, name: str, values: Sequence[float]) -> None:
         """Set ``name``'s connected inputs (no call for a slave without any)."""

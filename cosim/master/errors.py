@@ -11,9 +11,15 @@ class SystemValidationError(CosimError, ValueError):
     """The system description is inconsistent; ``problems`` lists every problem found."""
 
     def __init__(self, problems: list[str], source: str = ""):
-        self.problems = list(problems)
-        where = f" in {source}" if source else ""
-        super().__init__(f"{len(self.problems)} problem(s){where}:\n  - " + "\n  - ".join(self.problems))
+        self.problems, self.source = list(problems), source
+        super().__init__(f"{self._head()}:\n  - " + "\n  - ".join(self.problems))
+
+    def _head(self) -> str:
+        return f"{len(self.problems)} problem(s)" + (f" in {self.source}" if self.source else "")
+
+    def one_line(self) -> str:
+        """The message on one line: the problems joined by "; " (what the CLI prints)."""
+        return f"{self._head()}: " + "; ".join(self.problems)
 
 
 class AlgebraicLoopError(SystemValidationError):

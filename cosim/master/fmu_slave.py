@@ -8,6 +8,7 @@ writer and stepper call the FMU's C functions directly (no per-call fmpy wrapper
 from __future__ import annotations
 
 import ctypes
+import functools
 import shutil
 import tempfile
 from pathlib import Path
@@ -147,36 +148,35 @@ class FmuSlave:
         return groups
 
     def _accessor(self, direction: str, kind: str, names):
-        """A preallocated fmi2Get<kind> / fmi2Set<kind> call on ``names``: (function, its C vector)."""
+        """A preallocated fmi2Get<kind> / fmi2Set<kind> on ``names``, bound in C (no Python frame
+        per call): (the call, returning its fmi2Status; its C vector of values)."""
         n = len(names)
         vr, values = (ctypes.c_uint * n)(*self.references(names)), (_CTYPE[kind] * n)()
-        raw, component, fail = self._raw(f"fmi2{direction}{kind}"), ctypes.c_void_p(self._fmu.component), self._check
-        function, size = f"fmi2{direction}{kind}", ctypes.c_size_t(n)
-
-        def call() -> None:
-            status = raw(component, vr, size, values)
-            if status > WARNING:
-                fail(function, status)
-        return call, values
+        raw = self._raw(f"fmi2{direction}{kind}")
+        return functools.partial(raw, ctypes.c_void_p(self._fmu.component), vr, ctypes.c_size_t(n), values), values
 
     def make_reader(self, names):
         """A function returning the values of ``names`` as a list of floats (Integer and Boolean
         values as whole numbers); each call is one preallocated FMI call per value kind."""
-        groups = self._groups(names)
+        groups, fail = self._groups(names), self._check
         if list(groups) in ([], ["Real"]):              # the hot path: one call, no conversion
-            call, values = self._accessor("Get", "Real", names)
+            get, values = self._accessor("Get", "Real", names)
 
             def read() -> list[float]:
-                call()
+                status = get()
+                if status > WARNING:
+                    fail("fmi2GetReal", status)
                 return values[:]
             return read
-        parts = [(positions, *self._accessor("Get", kind, [n for _, n in items]))
+        parts = [(positions, kind, *self._accessor("Get", kind, [n for _, n in items]))
                  for kind, items in groups.items() for positions in [[p for p, _ in items]]]
 
         def read_mixed() -> list[float]:
             out = [0.0] * len(names)
-            for positions, call, values in parts:
-                call()
+            for positions, kind, get, values in parts:
+                status = get()
+                if status > WARNING:
+                    fail(f"fmi2Get{kind}", status)
                 for position, value in zip(positions, values):
                     out[position] = float(value)
             return out
@@ -185,21 +185,25 @@ class FmuSlave:
     def make_writer(self, names):
         """A function setting ``names`` from a sequence of numbers (rounded for an Integer, nonzero
         is true for a Boolean)."""
-        groups = self._groups(names)
+        groups, fail = self._groups(names), self._check
         if list(groups) in ([], ["Real"]):
-            call, values = self._accessor("Set", "Real", names)
+            set_, values = self._accessor("Set", "Real", names)
 
             def write(data) -> None:
                 values[:] = data
-                call()
+                status = set_()
+                if status > WARNING:
+                    fail("fmi2SetReal", status)
             return write
-        parts = [(positions, *self._accessor("Set", kind, [n for _, n in items]), _TO_C[kind])
+        parts = [(positions, kind, *self._accessor("Set", kind, [n for _, n in items]), _TO_C[kind])
                  for kind, items in groups.items() for positions in [[p for p, _ in items]]]
 
         def write_mixed(data) -> None:
-            for positions, call, values, convert in parts:
+            for positions, kind, set_, values, convert in parts:
                 values[:] = [convert(data[p]) for p in positions]
-                call()
+                status = set_()
+                if status > WARNING:
+                    fail(f"fmi2Set{kind}", status)
         return write_mixed
 
     def make_stepper(self):
@@ -208,14 +212,15 @@ class FmuSlave:
         A discarded step after which the FMU reports fmi2Terminated (fmi2GetBooleanStatus) raises
         FmuTerminated: the FMU ends the simulation (FMI 2.0, section 4.2.3).
         """
-        step, component, fail = self._raw("fmi2DoStep"), ctypes.c_void_p(self._fmu.component), self._check
-        double, false = ctypes.c_double, ctypes.c_int(0)
+        raw = self._raw("fmi2DoStep")
+        raw.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)   # floats converted in C
+        step, fail = functools.partial(raw, self._fmu.component), self._check
 
         def do_step(t: float, h: float) -> None:
-            status = step(component, double(t), double(h), false)
-            if status == DISCARD and self.terminated():
-                raise FmuTerminated("fmi2DoStep", status, self.name, self.log)
+            status = step(t, h, 0)
             if status > WARNING:
+                if status == DISCARD and self.terminated():
+                    raise FmuTerminated("fmi2DoStep", status, self.name, self.log)
                 fail("fmi2DoStep", status)
         return do_step
 

@@ -1,5 +1,6 @@
-"""Every command refuses bad input with ``error: ...`` on stderr and exit status 2: no traceback,
-nothing run. A list of problems with a system file is one ``error:`` line followed by the problems."""
+"""Every command refuses bad input with one line ``error: ...`` on stderr and exit status 2: no
+traceback, nothing run. A list of problems with a system file is that one line, problems joined
+by "; "."""
 
 import zipfile
 
@@ -96,7 +97,7 @@ def test_bad_input_is_an_error_line_and_exit_2(case, files, paper_build, capsys)
     assert main(argv) == 2, case
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "Traceback" not in err, err
-    assert len(err.strip().splitlines()) == 1 or err.splitlines()[1].startswith("  - "), err
+    assert len(err.strip().splitlines()) == 1, err
 
 
 def test_there_are_at_least_forty_cases():

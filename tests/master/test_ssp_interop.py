@@ -1,5 +1,5 @@
-"""The SSPs we write are standard SSP 1.0: fmpy's schema validation accepts them and fmpy's own
-SSP simulator runs them with every component's parameters."""
+"""The SSPs we write are standard SSP 1.0: fmpy's schema validation accepts them, and fmpy's own
+SSP simulator and ecos (ecospy) run them with every component's parameters."""
 
 from dataclasses import replace
 
@@ -10,6 +10,7 @@ from fmpy.ssp.ssd import ParameterSet, read_ssd
 
 from cosim.catalog.scenarios import paper_scenario
 from cosim.master import read_system, simulate, write_ssp
+from cosim.tools.isolated import run_isolated
 from cosim.tools.systems import paper_system, vendor_motor_system
 
 pytestmark = pytest.mark.integration
@@ -67,3 +68,33 @@ def test_fmpy_simulate_ssp_applies_the_bound_parameters_given_as_its_set(paper_b
     agree(simulate_ssp(str(ssp), stop_time=1.0, step_size=1e-3, parameter_set=bound_parameters(ssp)), ours)
     default = simulate(read_system(paper_build / "tvc_paper.ssp"), "jacobi", stop_time=1.0, step_size=1e-3)
     assert all(abs(ours[n][-1] - default[n][-1]) > 0.05 * np.max(np.abs(ours[n])) for n in COMPARED)
+
+
+ECOS = """
+from ecospy import EcosSimulation
+sim = EcosSimulation(step_size=1e-3, ssp_path=PAYLOAD["ssp"])
+sim.init()                                   # no parameter set named
+rows = []
+for _ in range(PAYLOAD["steps"]):
+    sim.step()
+    rows.append([sim.get_real(name.replace(".", "::")) for name in PAYLOAD["names"]])
+couple = sim.get_real("spacecraft::tau_couple_x")
+sim.terminate()
+emit({"rows": rows, "couple": couple})
+"""
+
+
+@pytest.mark.parametrize("system", ["tvc_paper", "tvc_vendor_motor"])
+def test_ecos_runs_the_shipped_ssps_like_our_jacobi(paper_build, tmp_path, system):
+    """ecos applies an inline ParameterSet only when its name is given, so at most one component's
+    set could apply; without a name every FMU runs on its defaults, which are the shipped
+    scenario's values. ecos runs in a fresh process (it loads the Python FMUs into its host)."""
+    paper = paper_system(paper_build)
+    chosen = paper if system == "tvc_paper" else vendor_motor_system(paper, paper_build / "vendor_motor.fmu")
+    ssp = write_ssp(chosen, tmp_path / f"{system}.ssp")
+    ours = simulate(read_system(ssp), "jacobi", stop_time=1.0, step_size=1e-3)
+    names = [n for n in (*COMPARED, "gimbal_motor.u_term") if n in ours.values]
+    result = run_isolated(ECOS, {"ssp": str(ssp), "steps": 1000, "names": names}, timeout=300)
+    assert result["couple"] == 12.64
+    columns = np.array(result["rows"]).T
+    agree(dict(zip(names, columns)), ours, names)
