@@ -15,9 +15,12 @@ after a rejection.
 
 Sampled components (a sample period from the system) are met exactly at every sample instant;
 their inputs are given the actual values (they sample them), and inputs fed by them are held
-(piecewise constant), neither counted in the error. Limits: the estimate sees the coupling only
-(each FMU keeps its own integration error); an event inside a step that leaves the interface
-smooth at the communication points is not seen. See docs/master.md.
+(piecewise constant), neither counted in the error. What they feed through other components
+jumps with each new sample: such a step is judged on the values with the old samples.
+
+Limits: the estimate sees the coupling only (each FMU keeps its own integration error); an event
+inside a step that leaves the interface smooth at the communication points is not seen. See
+docs/master.md.
 """
 
 from __future__ import annotations
@@ -100,7 +103,9 @@ class AdaptiveCoupling:
         # per component: which connected inputs are extrapolated and counted in the error
         self.smooth = {n: np.array([n not in sampled and src not in sampled for src, _ in coupling.sources[n]],
                                    dtype=bool) for n in coupling.order}
+        self.sampled = set(sampled)
         self.feedthrough = [n for n in coupling.order if getattr(coupling.slaves[n], "has_feedthrough", True)]
+        self._jump: dict[str, np.ndarray] | None = None
         self.history: list[tuple[float, dict[str, np.ndarray]]] = []
         self.peak = {n: np.zeros(len(coupling.inputs[n])) for n in coupling.order}
         self._saved_latest: dict[str, list[float]] = {}
@@ -124,7 +129,12 @@ class AdaptiveCoupling:
         return {n: sum(w * values[n] for w, (_, values) in zip(weights, self.history)) for n in self.coupling.order}
 
     def attempt(self, t: float, h: float) -> float:
-        """Step every slave from t over h [s]; return the scaled error estimate of the step."""
+        """Step every slave from t over h [s]; return the scaled error estimate of the step.
+
+        When a sampled component's outputs changed over the step (a new sample), they jump, and
+        so does everything they feed through: the estimate then judges the values with the
+        sampled outputs still at their old values, and ``accept`` shifts the history by the
+        jump, so that the next extrapolation keeps its slope."""
         coupling = self.coupling
         self._saved_latest = dict(coupling.latest)
         self.order_in_use = len(self.history) - 1
@@ -134,21 +144,40 @@ class AdaptiveCoupling:
             coupling.set_inputs(n, np.where(self.smooth[n], held[n], current[n]).tolist())
             coupling.do_step[n](t, h)
         coupling.latest = {n: coupling.read[n]() for n in coupling.order}
-        for n in self.feedthrough:               # t + h values through direct feed-through, in order
-            coupling.set_inputs(n, coupling.inputs_for(n))
-            coupling.latest[n] = coupling.read[n]()
-        predicted = self._extrapolate([t + h]) if self.order_in_use else current
+        self._propagate()
         self._end = self._actual()
+        judged, self._jump = self._end, None
+        sampled_now = [n for n in self.sampled if coupling.latest[n] != self._saved_latest[n]]
+        if sampled_now:                          # the same t + h with the old samples
+            fresh = dict(coupling.latest)
+            coupling.latest.update({n: self._saved_latest[n] for n in sampled_now})
+            self._propagate(skip=self.sampled)
+            judged = self._actual()
+            self._jump = {n: self._end[n] - judged[n] for n in coupling.order}
+            coupling.latest = fresh
+            self._propagate()                    # and the inputs back at the actual values
+        predicted = self._extrapolate([t + h]) if self.order_in_use else current
         error = 0.0
         for n in coupling.order:
             if self.smooth[n].any():
-                scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(self._end[n]))
-                scaled = np.abs(predicted[n] - self._end[n])[self.smooth[n]] / scale[self.smooth[n]]
+                scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(judged[n]))
+                scaled = np.abs(predicted[n] - judged[n])[self.smooth[n]] / scale[self.smooth[n]]
                 error = max(error, float(np.max(scaled)))
         return error if math.isfinite(error) else math.inf
 
+    def _propagate(self, skip: frozenset | set = frozenset()) -> None:
+        """The t + h values through direct feed-through, in execution order."""
+        coupling = self.coupling
+        for n in self.feedthrough:
+            if n not in skip:
+                coupling.set_inputs(n, coupling.inputs_for(n))
+                coupling.latest[n] = coupling.read[n]()
+
     def accept(self, t_end: float) -> None:
-        """Keep the step that ended at ``t_end`` [s]: its actual values join the history."""
+        """Keep the step that ended at ``t_end`` [s]: its actual values join the history (after
+        a sample instant, the earlier points shifted by the jump there)."""
+        if self._jump is not None:
+            self.history = [(t, {n: v + self._jump[n] for n, v in values.items()}) for t, values in self.history]
         self.history.append((t_end, self._end))
         del self.history[:-(self.control.order + 1)]
         self._update_peaks(self._end)

@@ -138,6 +138,12 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
     return recording.result()
 
 
+def landing(t: float, h: float, event: float, min_step: float) -> float:
+    """Where a step of h from t [s] ends: at ``event`` if it would end within ``min_step`` of it
+    or beyond it (no sliver of a step before an event), else at t + h."""
+    return event if t + h >= event - min_step else t + h
+
+
 def _ended(recording: _Recording, instance: str) -> Result:
     """The result of a run that ``instance`` ended (fmi2Terminated) before the stop time."""
     ended = recording.result()
@@ -153,24 +159,26 @@ def _run_adaptive(coupling: Coupling, recording: _Recording, t0: float, stop_tim
     vary its step) n_fixed steps of ``first_step`` [s], none rejected. Slaves that cannot get/set
     their state get no rejections either: each step only sets the next one."""
     slaves = coupling.slaves
-    adaptive = AdaptiveCoupling(coupling, control, {n for n, p in periods.items() if p > 0})
     periods = {n: p for n, p in periods.items() if p > 0}
+    adaptive = AdaptiveCoupling(coupling, control, set(periods))
     adaptive.start(t0)
     rollback = not n_fixed and all(s.can_get_set_state for s in slaves.values())
     h = first_step if n_fixed else min(max(first_step, control.min_step), control.max_step)
     t, rejected, forced, previous = t0, 0, 0, 1.0
     while (len(recording.times) - 1 < n_fixed) if n_fixed else t < stop_time:
         if n_fixed:
-            end = t0 + len(recording.times) * first_step
+            end = event = t0 + len(recording.times) * first_step
         else:
             event = sample_instants_after(t, periods, stop_time)
-            end = event if t + h >= event - control.min_step else t + h
+            end = landing(t, h, event, control.min_step)
         if len(recording.times) + rejected > MAX_STEPS:
             raise SimulationError(f"more than {MAX_STEPS:.0e} steps", None, None, t, recording.result())
         states = {n: slaves[n].get_state() for n in coupling.order} if rollback else {}
         try:
             error = adaptive.attempt(t, end - t)
-            retry = error > 1.0 and rollback and end - t > control.min_step * (1 + 1e-9)
+            proposal = control.next_step(end - t, error, previous, adaptive.order_in_use, grow=not rejected)
+            shorter = n_fixed == 0 and landing(t, proposal, event, control.min_step) < end
+            retry = error > 1.0 and rollback and shorter
             if retry:
                 for n in coupling.order:
                     slaves[n].set_state(states[n])
@@ -181,7 +189,6 @@ def _run_adaptive(coupling: Coupling, recording: _Recording, t0: float, stop_tim
             raise SimulationError(str(err), err.instance, None, t, recording.result(), err.log) from None
         finally:
             coupling.free_states(states)
-        proposal = control.next_step(end - t, error, previous, adaptive.order_in_use, grow=not rejected)
         if retry:
             rejected += 1
             h = proposal

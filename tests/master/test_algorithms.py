@@ -577,3 +577,27 @@ def test_adaptive_refuses_bad_settings_before_any_call(control, problem):
     with pytest.raises(SystemValidationError, match=problem):
         run(smooth_pair(calls), "adaptive", 0.0, 1.0, 0.1, control=control)
     assert functions(calls) == [("s", "close"), ("k", "close")]
+
+
+def test_adaptive_steps_across_a_sampled_jump_fed_through_another_slave():
+    """A sample-and-hold k (period 0.1 s) feeds a feed-through gain g into a sink: g's output
+    jumps at every instant. The step ending at an instant is judged on the values just before
+    it, and the history is shifted by the jump: no collapse of the step onto the instant."""
+    calls = []
+    period = 0.1
+
+    def hold(m, t, h):
+        if abs(t / period - round(t / period)) < 1e-9:
+            m.values["y"] = m.values["u"]
+    k = Mock("k", calls, model=hold, values={"u": 0.0})
+    gain = Mock("g", calls, output=lambda m: [2.0 * m.values["u"]], values={"u": 0.0})
+    coupling = couple([source("s", calls, lambda t: math.sin(3.0 * t)), k, gain, sink("z", calls)],
+                      [("s", "y", "k", "u"), ("k", "y", "g", "u"), ("g", "y", "z", "u")])
+    result = run(coupling, "adaptive", 0.0, 1.0, 1e-3, sample_periods={"k": period},
+                 control=StepControl(rtol=1e-3, max_step=0.05))
+    assert all(np.min(np.abs(result.t - j * period)) < 1e-12 for j in range(1, 11))
+    assert len(result.t) < 400 and result.rejections.sum() < 50 and not result.warnings
+    held = result["g.y"]                                  # 2 sin(3 t_k) from each instant on
+    for j in range(10):
+        inside = (result.t > j * period + 1e-12) & (result.t < (j + 1) * period - 1e-12)
+        assert np.allclose(held[inside], 2.0 * math.sin(3.0 * j * period))

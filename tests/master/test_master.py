@@ -309,3 +309,14 @@ def test_integer_and_boolean_connections_are_exchanged_and_recorded(paper_build,
     assert any("input a.n_in is neither connected nor set" in w for w in result.warnings)
     csv = result.to_csv(tmp_path / "discrete.csv").read_text().splitlines()
     assert "a.count []" in csv[0] and "a.even []" in csv[0] and len(csv) == 7
+
+
+def test_adaptive_run_meets_the_sample_instants_of_a_sampled_controller(paper):
+    """The paper SSP names the controller's sample_period: with 10 ms set, every sample instant
+    is a communication point, and the held voltage only changes there."""
+    result = simulate(paper, stop_time=0.5, overrides={"controller.sample_period": 0.01})
+    instants = np.arange(1, 51) * 0.01
+    assert all(np.min(np.abs(result.t - instant)) < 1e-12 for instant in instants)
+    V = result["controller.V_cmd"]
+    changes = result.t[1:][np.diff(V) != 0]
+    assert all(np.min(np.abs(instants - t)) < 1e-12 for t in changes)
