@@ -1,9 +1,10 @@
 """Running in time: ``run`` steps a ``Coupling`` of any slaves and records every output;
 ``simulate`` checks a ``System`` of FMUs, builds their ``FmuSlave``s and runs them.
 
-Time counts in whole steps, t_k = t0 + k h [s]; the stop time must be a whole number of steps
-after t0. t0 is recorded after initialization, before the first step; the values read after
-step k are stamped t_{k+1}.
+The fixed-step algorithms count time in whole steps, t_k = t0 + k h [s]; the stop time must be a
+whole number of steps after t0. The adaptive algorithm's steps follow its error estimate and end
+exactly at the stop time and at every sample instant. t0 is recorded after initialization,
+before the first step; the values read after a step are stamped with its end.
 """
 
 from __future__ import annotations
