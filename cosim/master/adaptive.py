@@ -9,9 +9,9 @@ The error estimate of the step is the largest scaled difference between the extr
 of each connected input at t + h and the value its source actually produced there,
 ``|u_pred - u| / (atol + rtol * peak)`` with ``peak`` the largest |u| seen so far (so that a
 signal passing through zero is judged against its own range). Above 1 the step is rejected:
-every slave is rolled back with get/set state and the step retried shorter. The next step is
-h * clip(0.9 e^(-1/(q+1)), 0.2, 2) for the extrapolation order q in use, not above h right
-after a rejection.
+every slave is rolled back with get/set state and the step retried shorter. The next step
+follows a PI controller, h * 0.9 e^(-0.7/(q+1)) e_prev^(0.4/(q+1)) within [0.2 h, 2 h] for the
+extrapolation order q in use (``StepControl.next_step``), not above h right after a rejection.
 
 Sampled components (a sample period from the system) are met exactly at every sample instant;
 their inputs are given the actual values (they sample them), and inputs fed by them are held
