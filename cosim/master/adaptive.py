@@ -161,9 +161,11 @@ class AdaptiveCoupling:
         for n in coupling.order:
             if self.smooth[n].any():
                 scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(judged[n]))
-                scaled = np.abs(predicted[n] - judged[n])[self.smooth[n]] / scale[self.smooth[n]]
-                error = max(error, float(np.max(scaled)))
-        return error if math.isfinite(error) else math.inf
+                worst = float(np.max(np.abs(predicted[n] - judged[n])[self.smooth[n]] / scale[self.smooth[n]]))
+                if not math.isfinite(worst):     # a NaN or inf reached an input: shrink onto it
+                    return math.inf
+                error = max(error, worst)
+        return error
 
     def _propagate(self, skip: frozenset | set = frozenset()) -> None:
         """The t + h values through direct feed-through, in execution order."""

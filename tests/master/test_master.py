@@ -269,8 +269,11 @@ def test_parameter_binding_from_an_ssv_file(paper_build, tmp_path):
     assert result["faulty.y_lag"][-1] == pytest.approx(2.0 * (1 - 0.99 ** 100))
 
 
-def test_nan_reaching_a_connection_is_named_with_the_iterative_algorithm(paper_build):
-    """A NaN that feeds another FMU is reported as a NaN output, not as a failed fixed point."""
+@pytest.mark.parametrize("algorithm", ["iterative", "adaptive"])
+def test_nan_reaching_a_connection_is_named_under_the_rollback_algorithms(paper_build, algorithm):
+    """A NaN that feeds another FMU is reported as a NaN output of the FMU that made it, not as a
+    failed fixed point (iterative) or an endless rejection (adaptive: its error estimate is
+    infinite, the step shrinks to the smallest and the NaN is named there)."""
     components = {}
     for name in ("a", "b"):
         c = Component(name, paper_build / "faulty.fmu", parameters={"t_nan": 0.5} if name == "a" else {})
@@ -280,9 +283,12 @@ def test_nan_reaching_a_connection_is_named_with_the_iterative_algorithm(paper_b
                     [Connection("a", "y_lag", "b", "u"), Connection("b", "y_lag", "a", "u")],
                     stop_time=1.0, step_size=0.01)
     with pytest.raises(SimulationError) as err:
-        simulate(system, "iterative")
+        simulate(system, algorithm)
     assert (err.value.component, err.value.variable) == ("a", "y_lag")
-    assert err.value.time == pytest.approx(0.51) and len(err.value.result.t) == 51
+    if algorithm == "iterative":
+        assert err.value.time == pytest.approx(0.51) and len(err.value.result.t) == 51
+    else:
+        assert 0.5 < err.value.time <= 0.5 + 1e-6 and err.value.result.t[-1] <= 0.5
 
 
 def test_integer_and_boolean_connections_are_exchanged_and_recorded(paper_build, tmp_path):
