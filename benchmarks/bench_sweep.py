@@ -4,8 +4,10 @@ Not a test: prints measured figures. The same N reference runs (shortened burn, 
 couple at N directions) are swept once per worker count on an already started cluster of
 separate processes (``dask scheduler`` and ``dask worker``, ``cosim.sizing.cluster``; start-up
 time reported separately), so the figures are the scheduler, the shipped catalog and the runs.
+Each sweep is repeated ``--repeat`` times on its cluster and the shortest counts, as ``timeit``
+does: on this VM the same sweep scatters by 15 % from one try to the next. All times are printed.
 
-    python benchmarks/bench_sweep.py [--runs 16] [--burn-time 20] [--workers 1,2]
+    python benchmarks/bench_sweep.py [--runs 16] [--burn-time 20] [--workers 1,2] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ def study(runs: int, burn_time: float):
                         "grid": {"offset.angle_deg": [360.0 * k / runs for k in range(runs)]}})
 
 
-def measure(workers: int, runs: int, burn_time: float) -> dict:
+def measure(workers: int, runs: int, burn_time: float, repeat: int) -> dict:
     """Start-up [s], sweep wall time [s], runs per second, trivial-task round trip [ms] and
     trivial-task throughput [tasks/s] on a scheduler and ``workers`` worker processes."""
     start = time.perf_counter()
@@ -51,12 +53,15 @@ def measure(workers: int, runs: int, burn_time: float) -> dict:
         t0 = time.perf_counter()
         client.gather(client.map(_trivial, range(2000), pure=False))
         batch = time.perf_counter() - t0
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            summary = run_sweep(study(runs, burn_time), Path(tmp) / "bench.csv", client=client, progress=False)
-            wall = time.perf_counter() - t0
-        assert summary.computed == runs and summary.errors == 0
-    return {"workers": workers, "startup_s": startup, "wall_s": wall, "runs_per_s": runs / wall,
+        walls = []
+        for _ in range(repeat):
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                summary = run_sweep(study(runs, burn_time), Path(tmp) / "bench.csv", client=client, progress=False)
+                walls.append(time.perf_counter() - t0)
+            assert summary.computed == runs and summary.errors == 0
+    wall = min(walls)
+    return {"workers": workers, "startup_s": startup, "wall_s": wall, "walls_s": walls, "runs_per_s": runs / wall,
             "round_trip_ms": 1e3 * statistics.median(round_trips), "trivial_tasks_per_s": 2000 / batch}
 
 
@@ -65,14 +70,17 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=16, help="runs per sweep (default 16)")
     parser.add_argument("--burn-time", type=float, default=20.0, help="burn time per run [s] (default 20)")
     parser.add_argument("--workers", default="1,2", help="worker counts to compare (default 1,2)")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="sweeps per worker count; the shortest counts (default 3)")
     args = parser.parse_args()
-    results = [measure(int(w), args.runs, args.burn_time) for w in args.workers.split(",")]
-    print(f"{args.runs} reference runs, {args.burn_time:g} s burn each")
+    results = [measure(int(w), args.runs, args.burn_time, args.repeat) for w in args.workers.split(",")]
+    print(f"{args.runs} reference runs, {args.burn_time:g} s burn each, best of {args.repeat} sweeps")
     print(f"{'workers':>7s} {'start-up [s]':>12s} {'sweep [s]':>10s} {'runs/s':>8s} "
           f"{'round trip [ms]':>15s} {'trivial tasks/s':>15s}")
     for r in results:
         print(f"{r['workers']:7d} {r['startup_s']:12.2f} {r['wall_s']:10.2f} {r['runs_per_s']:8.3f} "
-              f"{r['round_trip_ms']:15.2f} {r['trivial_tasks_per_s']:15.0f}")
+              f"{r['round_trip_ms']:15.2f} {r['trivial_tasks_per_s']:15.0f}   all sweeps: "
+              + ", ".join(f"{w:.2f}" for w in r["walls_s"]) + " s")
     base = results[0]
     for r in results[1:]:
         print(f"speed-up {r['workers']} vs {base['workers']} worker(s): {r['runs_per_s'] / base['runs_per_s']:.2f}x "
