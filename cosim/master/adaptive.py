@@ -144,18 +144,18 @@ class AdaptiveCoupling:
             coupling.set_inputs(n, np.where(self.smooth[n], held[n], current[n]).tolist())
             coupling.do_step[n](t, h)
         coupling.latest = {n: coupling.read[n]() for n in coupling.order}
-        self._propagate()
+        coupling.refresh(self.feedthrough)     # t + h values through direct feed-through
         self._end = self._actual()
         judged, self._jump = self._end, None
         sampled_now = [n for n in self.sampled if coupling.latest[n] != self._saved_latest[n]]
         if sampled_now:                          # the same t + h with the old samples
             fresh = dict(coupling.latest)
             coupling.latest.update({n: self._saved_latest[n] for n in sampled_now})
-            self._propagate(skip=self.sampled)
+            coupling.refresh([n for n in self.feedthrough if n not in self.sampled])
             judged = self._actual()
             self._jump = {n: self._end[n] - judged[n] for n in coupling.order}
             coupling.latest = fresh
-            self._propagate()                    # and the inputs back at the actual values
+            coupling.refresh(self.feedthrough)   # and the inputs back at the actual values
         predicted = self._extrapolate([t + h]) if self.order_in_use else current
         error = 0.0
         for n in coupling.order:
@@ -166,14 +166,6 @@ class AdaptiveCoupling:
                     return math.inf
                 error = max(error, worst)
         return error
-
-    def _propagate(self, skip: frozenset | set = frozenset()) -> None:
-        """The t + h values through direct feed-through, in execution order."""
-        coupling = self.coupling
-        for n in self.feedthrough:
-            if n not in skip:
-                coupling.set_inputs(n, coupling.inputs_for(n))
-                coupling.latest[n] = coupling.read[n]()
 
     def accept(self, t_end: float) -> None:
         """Keep the step that ended at ``t_end`` [s]: its actual values join the history (after

@@ -67,9 +67,7 @@ def iterative_step(coupling: Coupling, t: float, h: float, tolerance: float, max
                 coupling.set_inputs(n, (0.5 * (start[n] + end[n])).tolist())
                 coupling.do_step[n](t, h)
             coupling.latest = {n: coupling.read[n]() for n in order}
-            for n in order:                      # t_{k+1} values through direct feed-through, in order
-                coupling.set_inputs(n, coupling.inputs_for(n))
-                coupling.latest[n] = coupling.read[n]()
+            coupling.refresh(order)              # t_{k+1} values through direct feed-through
             new_end = {n: np.array(coupling.inputs_for(n)) for n in order}
             for n in order:
                 coupling.set_inputs(n, new_end[n].tolist())

@@ -73,14 +73,20 @@ class Coupling:
         self._feeds = [(n, self.write[n], self.sources[n]) for n in self.order if self.sources[n]]
         self.latest = {n: self.read[n]() for n in self.order}
         for _ in self.order:
-            for name in self.order:
-                self.set_inputs(name, self.inputs_for(name))
-                self.latest[name] = self.read[name]()
+            self.refresh(self.order)
 
     def inputs_for(self, name: str) -> list[float]:
         """The newest values of the outputs connected to ``name``'s inputs."""
         latest = self.latest
         return [latest[src][i] for src, i in self.sources[name]]
+
+    def refresh(self, names: Iterable[str]) -> None:
+        """For each of ``names`` in turn: set its connected inputs to the newest outputs of their
+        sources, then read its outputs again (values through direct feed-through, in execution
+        order)."""
+        for name in names:
+            self.set_inputs(name, self.inputs_for(name))
+            self.latest[name] = self.read[name]()
 
     def exchange(self) -> None:
         """Set every slave's connected inputs to the newest outputs of their sources, in execution
