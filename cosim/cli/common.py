@@ -30,6 +30,18 @@ def parse_sets(items: list[str]) -> dict:
     return values
 
 
+def parse_numbers(text: str, option: str, example: str) -> list[float]:
+    """A comma-separated option (``--steps 0.01,0.005``, ``--gear 5,10,20``) as numbers, each finite
+    and > 0; UsageError naming ``option`` and showing ``example`` otherwise."""
+    try:
+        numbers = [float(item) for item in text.split(",") if item.strip()]
+    except ValueError:
+        raise UsageError(f"{option} expects comma-separated numbers, e.g. {example}; got {text!r}") from None
+    if not numbers or not all(math.isfinite(x) and x > 0 for x in numbers):
+        raise UsageError(f"{option}: every value must be a finite number > 0; got {text!r}")
+    return numbers
+
+
 def json_safe(value):
     """NaN and infinity as null, numpy scalars as floats, recursively."""
     if isinstance(value, dict):

@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from cosim.cli.common import DEFAULT_BUILD_DIR, ProgressBar, UsageError, check_writable, parse_sets
+from cosim.cli.common import DEFAULT_BUILD_DIR, ProgressBar, UsageError, check_writable, parse_numbers, parse_sets
 from cosim.master import ALGORITHMS
 from cosim.paper.tables import format_summary, format_tables
 
@@ -122,17 +122,6 @@ def describe_steps(result) -> str:
         return f"{result.algorithm}, h = {result.step_size:g} s, {len(h)} steps"
     return (f"adaptive, {len(h)} steps ({int(result.rejections.sum())} rejected), "
             f"h from {h.min():.3g} to {h.max():.3g} s")
-
-
-def parse_numbers(text: str, option: str, example: str) -> list[float]:
-    """``--steps 0.01,0.005`` (or ``--rtols``) as numbers, each finite and > 0."""
-    try:
-        numbers = [float(item) for item in text.split(",") if item.strip()]
-    except ValueError:
-        raise UsageError(f"{option} expects comma-separated numbers, e.g. {example}; got {text!r}") from None
-    if not numbers or not all(math.isfinite(x) and x > 0 for x in numbers):
-        raise UsageError(f"{option}: every value must be a finite number > 0; got {text!r}")
-    return numbers
 
 
 def parse_algorithms(text: str) -> list[str]:

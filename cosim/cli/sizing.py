@@ -7,19 +7,9 @@ import sys
 
 from cosim.catalog.load import CATALOG_PATH, ZERO_CELSIUS, load_catalog, load_datasheets
 from cosim.catalog.scenarios import CORNERS, DISTURBANCES
-from cosim.cli.common import UsageError, check_writable, json_safe
+from cosim.cli.common import UsageError, check_writable, json_safe, parse_numbers
 from cosim.sizing.design import METHODS
 from cosim.sizing.engines import ENGINES
-
-
-def _gears(text: str) -> list[float]:
-    try:
-        gears = [float(g) for g in text.split(",") if g.strip()]
-    except ValueError:
-        raise UsageError(f"--gear expects comma-separated numbers, e.g. 5,10,20; got {text!r}") from None
-    if not gears or any(not g > 0 for g in gears):
-        raise UsageError(f"--gear: every gear ratio must be > 0; got {text!r}")
-    return gears
 
 
 def cmd_size(args) -> int:
@@ -43,7 +33,7 @@ def cmd_size(args) -> int:
         raise UsageError(f"--ambient {args.ambient} C is below absolute zero")
     if args.winding_limit is not None and not args.winding_limit > args.ambient:
         raise UsageError(f"--winding-limit {args.winding_limit} C must be above --ambient {args.ambient} C")
-    gears = _gears(args.gear)
+    gears = parse_numbers(args.gear, "--gear", "5,10,20")
     case = SizingCase(args.disturbance, args.direction, args.corner, args.burn_time, args.design)
     conditions = Conditions(args.current_limit, args.ambient + ZERO_CELSIUS,
                             None if args.winding_limit is None else args.winding_limit + ZERO_CELSIUS)
