@@ -4,9 +4,9 @@ Prints measured wall times and ratios (not a test; run ``python benchmarks/bench
 
 1. the 50 s paper burn with the default adaptive algorithm against the monolithic reference,
    side by side: steps, rejections, FMU calls and the time per call;
-2. the same burn at a fixed 1 ms: our master (Gauss-Seidel and Jacobi) and libcosim on the same
-   SSP (``numWorkerThreads="0"``: serial);
-3. the master's overhead per macro step on a trivial two-FMU loop, against libcosim.
+2. the same burn at a fixed 1 ms: our master (Gauss-Seidel and Jacobi, their time loop in C; and
+   Gauss-Seidel in Python) and libcosim on the same SSP (``numWorkerThreads="0"``: serial);
+3. the master's cost per macro step on a trivial two-FMU loop, against libcosim (``per_step``).
 
 libcosim runs in a fresh interpreter (cosim.tools.isolated.run_isolated), our master in this process.
 Targets (issue 11): the default run <= 2x the reference and under 3 s; Gauss-Seidel at 1 ms
@@ -44,7 +44,7 @@ start = time.perf_counter()
 ok = ex.simulate_until(int(round(PAYLOAD["stop"] * 1e9)))
 emit({"seconds": time.perf_counter() - start, "ok": ok})
 """
-BURN, STEP, LOOP_STEPS = 50.0, 1e-3, 20000
+BURN, STEP, LOOP_STEPS, REPEAT = 50.0, 1e-3, 20000, 3
 
 
 def timed(function, *args, **kwargs) -> float:
@@ -127,20 +127,33 @@ def main() -> None:
         print(f"\nPaper burn: {BURN:g} s at a fixed h = {STEP * 1e3:g} ms ({int(BURN / STEP)} steps)")
         ours_gs = timed(simulate, paper, "gauss-seidel", stop_time=BURN, step_size=STEP)
         ours_j = timed(simulate, paper, "jacobi", stop_time=BURN, step_size=STEP)
+        python_gs = timed(simulate, paper, "gauss-seidel", stop_time=BURN, step_size=STEP, native=False)
         theirs = run_isolated(LIBCOSIM, {"ssd": str(out / "ssp" / "SystemStructure.ssd"), "stop": BURN},
                               timeout=900)["seconds"]
         print(f"  tvc-cosim master, Gauss-Seidel  {ours_gs:7.2f} s   {ours_gs / theirs:5.2f} x libcosim")
         print(f"  tvc-cosim master, Jacobi        {ours_j:7.2f} s   {ours_j / theirs:5.2f} x libcosim")
+        print(f"  the same Gauss-Seidel in Python {python_gs:7.2f} s   {python_gs / theirs:5.2f} x libcosim")
         print(f"  libcosim (serial)               {theirs:7.2f} s")
         print("  target: Gauss-Seidel <= 1.1 x libcosim")
 
-        print(f"\nTrivial two-FMU loop: {LOOP_STEPS} steps")
-        ours = timed(simulate, loop, "jacobi")
-        theirs = run_isolated(LIBCOSIM, {"ssd": str(out / "trivial_loop.ssd"), "stop": LOOP_STEPS * STEP},
-                              timeout=600)["seconds"]
-        print(f"  tvc-cosim master (Jacobi)  {ours / LOOP_STEPS * 1e6:7.1f} us/step")
-        print(f"  libcosim (serial)          {theirs / LOOP_STEPS * 1e6:7.1f} us/step")
+        print(f"\nTrivial two-FMU loop: seconds per step = (T({LOOP_STEPS}) - T({LOOP_STEPS // 10})) / "
+              f"{LOOP_STEPS - LOOP_STEPS // 10} steps, best of {REPEAT}")
+        ssd = str(out / "trivial_loop.ssd")
+        ours = per_step(lambda n: timed(simulate, loop, "jacobi", stop_time=n * STEP))
+        python_loop = per_step(lambda n: timed(simulate, loop, "jacobi", stop_time=n * STEP, native=False))
+        theirs = per_step(lambda n: run_isolated(LIBCOSIM, {"ssd": ssd, "stop": n * STEP}, timeout=600)["seconds"])
+        print(f"  tvc-cosim master (Jacobi)  {ours * 1e6:7.1f} us/step")
+        print(f"  the same Jacobi in Python  {python_loop * 1e6:7.1f} us/step   {python_loop / theirs:5.2f} x libcosim")
+        print(f"  libcosim (serial)          {theirs * 1e6:7.1f} us/step")
         print(f"  ratio                      {ours / theirs:7.2f} x   (target <= 1.5 x)")
+
+
+def per_step(seconds_for) -> float:
+    """Seconds per step, from ``seconds_for(n)`` (the wall time of a run of n steps) at two lengths:
+    the difference cancels what does not grow with the steps (loading, initialization), which
+    libcosim's figure (``simulate_until`` only) leaves out and ours (``simulate``) includes."""
+    long, short = LOOP_STEPS, LOOP_STEPS // 10
+    return min((seconds_for(long) - seconds_for(short)) / (long - short) for _ in range(REPEAT))
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from cosim.master.coupling import Coupling
 from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
+from cosim.master.native import CHUNK, NativeLoop, native_loop
 from cosim.master.result import Result
 from cosim.master.system import System
 
@@ -49,7 +50,8 @@ class _Recording:
         self.names = [(n, v) for n in coupling.order for v in coupling.outputs[n]]
         self.units = {f"{n}.{v}": coupling.slaves[n].units[v] for n, v in self.names}
         self.times: list[float] = []
-        self.rows: list[list[float]] = []      # one list per communication point; an array at the end
+        self.rows: list[list[float]] = []      # one list per communication point, since the last block
+        self.blocks: list[np.ndarray] = []      # the rows before, as arrays (points x outputs)
         self.iterations: list[int] = []         # per step
         self.rejections: list[int] = []         # per accepted step (adaptive)
 
@@ -65,9 +67,23 @@ class _Recording:
         self.times.append(t)
         self.rows.append(values)
 
+    def extend(self, times: np.ndarray, block: np.ndarray) -> None:
+        """Append the points ``times`` [s] with their rows of outputs ``block`` (points x outputs)."""
+        self.blocks.append(self._pending())
+        self.blocks.append(block)
+        self.times.extend(times.tolist())
+
+    def _pending(self) -> np.ndarray:
+        """The rows recorded one by one since the last block, as a block; they are taken out of ``rows``."""
+        block = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.names))
+        self.rows = []
+        return block
+
     def result(self) -> Result:
-        count = len(self.rows)
-        table = np.array(self.rows, dtype=float).reshape(count, len(self.names))
+        self.blocks.append(self._pending())
+        table = np.concatenate(self.blocks)
+        self.blocks = [table]
+        count = len(table)
         steps = max(count - 1, 0)
         return Result(np.array(self.times, dtype=float),
                       {f"{n}.{v}": table[:, j] for j, (n, v) in enumerate(self.names)}, self.units,
@@ -80,14 +96,16 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
         start_values: Mapping[str, Mapping] | None = None, tolerance: float = TOLERANCE,
         max_iterations: int = MAX_ITERATIONS, control: StepControl | None = None,
         sample_periods: Mapping[str, float] | None = None,
-        progress: Callable[[float], None] | None = None) -> Result:
+        progress: Callable[[float], None] | None = None, native: bool = True) -> Result:
     """Open ``coupling``, step it with ``algorithm`` from ``start_time`` to ``stop_time`` [s], record
     every output at every communication point, and close every slave (on every exit path).
 
     The fixed-step algorithms step ``step_size`` [s]; ``adaptive`` starts with it and then follows
     ``control`` (default ``StepControl()``), meeting every instant k * period of
     ``sample_periods`` (component -> period [s]). ``start_values`` maps component to variable ->
-    value, set before initialization. ``progress(t)`` is called after each communication point.
+    value, set before initialization. ``progress(t)`` is called after each communication point
+    (after each ``CHUNK`` of them in C). With ``native``, Jacobi and Gauss-Seidel steps run in
+    C where ``cosim.master.native`` can run them, with the same calls and results.
     Raises ValueError for an unknown algorithm, SystemValidationError before the first step (a
     stop time off the step grid, a slave that cannot get/set its state with the iterative
     algorithm, chained parameter links, bad step control settings) and SimulationError from
@@ -120,6 +138,9 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
         if algorithm == "adaptive":
             return _run_adaptive(coupling, recording, start_time, stop_time, step_size, n_steps, control,
                                  dict(sample_periods or {}), progress)
+        loop = native_loop(coupling) if native and algorithm in ("jacobi", "gauss-seidel") else None
+        if loop:
+            return _run_native(loop, recording, start_time, step_size, n_steps, progress)
         for k in range(n_steps):
             t = start_time + k * step_size
             try:
@@ -136,6 +157,35 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
                 progress(recording.times[-1])
     finally:
         coupling.close()
+    return recording.result()
+
+
+def _run_native(loop: NativeLoop, recording: _Recording, t0: float, h: float, n_steps: int,
+                progress: Callable[[float], None] | None) -> Result:
+    """The Jacobi or Gauss-Seidel time loop in C, ``CHUNK`` steps of h [s] a call; a failure
+    ends it as the Python loop's would, with what was recorded before."""
+    coupling, gauss_seidel = loop.coupling, recording.algorithm == "gauss-seidel"
+    done = 0
+    while done < n_steps:
+        rows, failure = loop.run(gauss_seidel, t0, h, done, min(CHUNK, n_steps - done))
+        recording.extend(t0 + np.arange(done + 1, done + 1 + len(rows)) * h, rows)
+        recording.iterations.extend([1] * len(rows))
+        done += len(rows)
+        if failure is not None and failure.slave is None:
+            n, v = recording.names[failure.position]
+            raise SimulationError(f"output is {loop.latest[failure.position]}", n, v, t0 + (done + 1) * h,
+                                  recording.result())
+        if failure is not None:
+            name = coupling.order[failure.slave]
+            try:
+                coupling.slaves[name].fail(failure.function, failure.status)
+            except FmuTerminated as err:
+                return _ended(recording, err.instance)
+            except FmuCallError as err:
+                raise SimulationError(str(err), err.instance, None, t0 + done * h, recording.result(),
+                                      err.log) from None
+        if progress:
+            progress(recording.times[-1])
     return recording.result()
 
 
@@ -252,13 +302,14 @@ def override_problem(system: System, descriptions: dict, key: str, value) -> str
 def simulate(system: System, algorithm: str = "adaptive", stop_time: float | None = None,
              step_size: float | None = None, overrides: dict[str, float] | None = None,
              tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS,
-             control: StepControl | None = None, progress: Callable[[float], None] | None = None) -> Result:
+             control: StepControl | None = None, progress: Callable[[float], None] | None = None,
+             native: bool = True) -> Result:
     """Run ``system`` and return every FMU output at every communication point.
 
     ``stop_time`` and ``step_size`` [s] (the fixed step; adaptive: the first step) default to the
     system's. ``overrides`` maps "component.variable" to a value (parameters or unconnected
     inputs). ``control`` sets the adaptive algorithm; the sample periods it meets are the
-    parameters the system names (``System.sample_periods``). Raises
+    parameters the system names (``System.sample_periods``). ``native``: as for ``run``. Raises
     SystemValidationError before the run (listing every problem) and SimulationError during it;
     SimulationError.result holds what was recorded up to the failure.
     """
@@ -308,7 +359,7 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
     try:
         result = run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
                      system.start_time, stop_time, step_size, start_values, tolerance, max_iterations,
-                     control, periods, progress)
+                     control, periods, progress, native)
     except SystemValidationError as err:         # the run's own checks, named after the system file
         raise SystemValidationError(err.problems, str(system.path)) from None
     except SimulationError as err:

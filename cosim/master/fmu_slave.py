@@ -19,6 +19,7 @@ from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2Ca
 from fmpy.logging import addLoggerProxy
 
 from cosim.master.errors import FMI_STATUS, FmuCallError, FmuTerminated
+from cosim.master.native import CALLS as NATIVE_CALLS
 
 WARNING, DISCARD, FATAL = 1, 2, 4
 #: The FMI value kind of each variable type the coupling exchanges, its C type and conversion.
@@ -128,7 +129,7 @@ class FmuSlave:
 
     def _raw(self, function: str):
         """The FMU's C function itself, for hot loops: no fmpy wrapper (its status is checked by
-        ``_check``), no per-call argument conversion (callers pass ctypes objects), and loaded
+        ``fail``), no per-call argument conversion (callers pass ctypes objects), and loaded
         through ``ctypes.PyDLL`` so that it keeps the GIL a Python FMU would take back."""
         if self._pydll is None:
             self._pydll = ctypes.PyDLL(self._fmu.dll._name)
@@ -136,7 +137,12 @@ class FmuSlave:
         raw.restype = ctypes.c_int
         return raw
 
-    def _check(self, function: str, status: int) -> None:
+    def fail(self, function: str, status: int) -> None:
+        """Raise for the C call ``function`` that returned ``status`` (above fmi2Warning):
+        FmuTerminated for a discarded fmi2DoStep after which the FMU reports fmi2Terminated
+        (fmi2GetBooleanStatus; the FMU ends the simulation, FMI 2.0 section 4.2.3), else FmuCallError."""
+        if function == "fmi2DoStep" and status == DISCARD and self.terminated():
+            raise FmuTerminated(function, status, self.name, self.log)
         self._fatal = self._fatal or status >= FATAL
         raise FmuCallError(function, status, self.name, self.log)
 
@@ -158,7 +164,7 @@ class FmuSlave:
     def make_reader(self, names):
         """A function returning the values of ``names`` as a list of floats (Integer and Boolean
         values as whole numbers); each call is one preallocated FMI call per value kind."""
-        groups, fail = self._groups(names), self._check
+        groups, fail = self._groups(names), self.fail
         if list(groups) in ([], ["Real"]):              # the hot path: one call, no conversion
             get, values = self._accessor("Get", "Real", names)
 
@@ -185,7 +191,7 @@ class FmuSlave:
     def make_writer(self, names):
         """A function setting ``names`` from a sequence of numbers (rounded for an Integer, nonzero
         is true for a Boolean)."""
-        groups, fail = self._groups(names), self._check
+        groups, fail = self._groups(names), self.fail
         if list(groups) in ([], ["Real"]):
             set_, values = self._accessor("Set", "Real", names)
 
@@ -207,22 +213,27 @@ class FmuSlave:
         return write_mixed
 
     def make_stepper(self):
-        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false).
-
-        A discarded step after which the FMU reports fmi2Terminated (fmi2GetBooleanStatus) raises
-        FmuTerminated: the FMU ends the simulation (FMI 2.0, section 4.2.3).
-        """
+        """A function doing fmi2DoStep(t, h) [s] (noSetFMUStatePriorToCurrentPoint false); a
+        failure raises as ``fail`` says."""
         raw = self._raw("fmi2DoStep")
         raw.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)   # floats converted in C
-        step, fail = functools.partial(raw, self._fmu.component), self._check
+        step, fail = functools.partial(raw, self._fmu.component), self.fail
 
         def do_step(t: float, h: float) -> None:
             status = step(t, h, 0)
             if status > WARNING:
-                if status == DISCARD and self.terminated():
-                    raise FmuTerminated("fmi2DoStep", status, self.name, self.log)
                 fail("fmi2DoStep", status)
         return do_step
+
+    def native_functions(self) -> dict[str, int]:
+        """The C addresses of this instance ("component") and of its fmi2DoStep, fmi2GetReal and
+        fmi2SetReal, for ``cosim.master.native``, which reports a failed call through ``fail``."""
+        addresses = {name: ctypes.cast(self._raw(name), ctypes.c_void_p).value for name in NATIVE_CALLS}
+        return {"component": self._fmu.component, **addresses}
+
+    def all_real(self, names) -> bool:
+        """Whether every variable of ``names`` is a Real."""
+        return all(self.variables[n].type == "Real" for n in names)
 
     def terminated(self) -> bool:
         """fmi2GetBooleanStatus(fmi2Terminated): the FMU wants the simulation to end."""

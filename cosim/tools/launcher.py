@@ -22,12 +22,9 @@ as pythonfmu built it. Not shipped inside the FMUs.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import platform
-import shutil
 import site
-import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -35,6 +32,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from cosim.master.native import NativeBuildError, compile_library
 from cosim.tools.sources import BuildError, Sources
 
 #: The environment variable that overrides the recorded libpython path (read by the launcher).
@@ -62,42 +60,13 @@ def supported() -> bool:
 
 
 def compile_launcher(source: Path, cache_dir: Path | None = None) -> Path:
-    """The launcher compiled from ``source``, cached per hash of the source, flags and compiler.
-
-    Parameters
-    ----------
-    source : path
-        ``tvc_launcher.c``.
-    cache_dir : path, optional
-        Where compiled launchers are kept (default: ``<tmp>/tvc_launcher-<uid>``).
-
-    Raises
-    ------
-    LauncherError
-        If gcc is missing or fails (with its output).
-    """
-    compiler = shutil.which("gcc")
-    if compiler is None:
-        raise LauncherError("gcc not found on PATH: it compiles the FMU launcher (fmus/launcher/tvc_launcher.c)")
+    """The launcher compiled from ``source`` (``tvc_launcher.c``), cached per hash of the source,
+    flags and compiler in ``cache_dir`` (default ``<tmp>/tvc_native-<uid>``); LauncherError if gcc
+    is missing or fails (with its output)."""
     try:
-        version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as err:
-        raise LauncherError(f"{compiler} --version failed: {err}") from err
-    digest = hashlib.sha256(Path(source).read_bytes())
-    digest.update(" ".join((*CFLAGS, *LIBS, version)).encode())
-    cache_dir = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / f"tvc_launcher-{os.getuid()}"
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    target = cache_dir / f"tvc_launcher-{digest.hexdigest()[:16]}.so"
-    if target.is_file():
-        return target
-    partial = cache_dir / f"{target.name}.{os.getpid()}.tmp"
-    proc = subprocess.run([compiler, *CFLAGS, "-o", str(partial), str(source), *LIBS],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        partial.unlink(missing_ok=True)
-        raise LauncherError(f"compiling {source} failed (exit code {proc.returncode}):\n{proc.stdout}{proc.stderr}")
-    os.replace(partial, target)      # atomic: a concurrent build sees the whole file or none
-    return target
+        return compile_library(source, CFLAGS, LIBS, cache_dir)
+    except NativeBuildError as err:
+        raise LauncherError(f"the FMU launcher: {err}") from None
 
 
 def libpython_path() -> Path:
