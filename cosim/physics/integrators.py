@@ -47,17 +47,17 @@ def rk4_substeps(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray, h: flo
 
 
 # Dormand-Prince 5(4) (Hairer, Norsett & Wanner, Solving ODEs I, Table 5.2): nodes C, stage
-# weights A, 5th-order weights B (the last stage is the derivative at the new point: FSAL), and
-# E = B - the 4th-order weights, the local error estimate.
+# weights A (row i: the weights of stages 0 .. i-1), 5th-order weights B (the last stage is the
+# derivative at the new point: FSAL), and E = B - the 4th-order weights, the local error estimate.
 _C = (0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0)
-_A = ((),
-      (1 / 5,),
-      (3 / 40, 9 / 40),
-      (44 / 45, -56 / 15, 32 / 9),
-      (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-      (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656))
-_B = (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84)
-_E = (71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)
+_A = (np.array([]),
+      np.array([1 / 5]),
+      np.array([3 / 40, 9 / 40]),
+      np.array([44 / 45, -56 / 15, 32 / 9]),
+      np.array([19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729]),
+      np.array([9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]))
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 5.0
 #: Fewest steps per call: a rejection loop that shrinks the step below this fraction of the
 #: interval gives up (a non-finite or unbounded derivative).
@@ -87,24 +87,25 @@ def integrate_controlled(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray
     """
     x = np.asarray(x, dtype=float)
     h = min(first_step, max_step)
-    k1 = rhs(t, x, *args)
+    k = np.empty((7, x.size))              # the stages' derivatives, one row each
+    k[0] = rhs(t, x, *args)
     evaluations, rejected, proposal = 1, 0, h
     min_step = _MIN_STEP_FRACTION * (t_end - t)
     while t < t_end:
         remaining = t_end - t
         last = h >= remaining * (1.0 - 1e-12)
         step = remaining if last else h
-        k = [k1]
-        for c, a in zip(_C[1:], _A[1:]):
-            k.append(rhs(t + c * step, x + step * sum(ai * ki for ai, ki in zip(a, k)), *args))
-        x_new = x + step * sum(b * ki for b, ki in zip(_B, k) if b)
-        k.append(rhs(t + step, x_new, *args))
+        for i in range(1, 6):
+            k[i] = rhs(t + _C[i] * step, x + step * (_A[i] @ k[:i]), *args)
+        x_new = x + step * (_B @ k[:6])
+        k[6] = rhs(t + step, x_new, *args)
         evaluations += 6
         scale = atol + rtol * np.maximum(np.abs(x), np.abs(x_new))
-        error = float(np.sqrt(np.mean(np.square(step * sum(e * ki for e, ki in zip(_E, k) if e) / scale))))
+        error = float(np.sqrt(np.mean(np.square(step * (_E @ k) / scale))))
         if error <= 1.0:
             factor = _MAX_FACTOR if error == 0.0 else min(_MAX_FACTOR, _SAFETY * error ** -0.2)
-            t, x, k1 = (t_end if last else t + step), x_new, k[-1]
+            t, x = (t_end if last else t + step), x_new
+            k[0] = k[6]
             proposal = min(max_step, max(step * factor, h if last else 0.0))
             h = proposal
         else:

@@ -63,7 +63,12 @@ def _mv(A: Mat, v: Vec) -> Vec:
 
 
 def _sum(*vectors: Vec) -> Vec:
-    return (sum(v[0] for v in vectors), sum(v[1] for v in vectors), sum(v[2] for v in vectors))
+    x = y = z = 0.0                 # one loop: the right-hand side's most frequent call
+    for v in vectors:
+        x += v[0]
+        y += v[1]
+        z += v[2]
+    return (x, y, z)
 
 
 def _dot(a: Vec, b: Vec) -> float:
@@ -149,8 +154,9 @@ def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, ta
     # mass matrix [[M11, m12], [m12^T, m22]]: M11 = I_s + I_n - M [r x]^2 = I_s + I_n + M (|r|^2 I - r r^T),
     # m12 = I_n e_x - M [r x][c x] e_x = I_n e_x - M r x (c x e_x), m22 = I_n,xx + M |e_x x c|^2 + J_drive
     r2 = _dot(r, r)
-    M11 = tuple(tuple(g.I_s[i][j] + g.I_n[i][j] + M * ((r2 if i == j else 0.0) - r[i] * r[j]) for j in range(3))
-                for i in range(3))
+    M11 = tuple((s[0] + n[0] + M * (d[0] - ri * r[0]), s[1] + n[1] + M * (d[1] - ri * r[1]),
+                 s[2] + n[2] + M * (d[2] - ri * r[2]))
+                for s, n, d, ri in zip(g.I_s, g.I_n, ((r2, 0.0, 0.0), (0.0, r2, 0.0), (0.0, 0.0, r2)), r))
     m12 = _sum(g.I_n[0], _scale(-M, _cross(r, (0.0, c[2], -c[1]))))
     m22 = g.I_n[0][0] + M * (c[1] ** 2 + c[2] ** 2) + p.J_drive
 
