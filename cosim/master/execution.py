@@ -21,7 +21,8 @@ from cosim.master.coupling import Coupling
 from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
-from cosim.master.native import CHUNK, NativeLoop, native_loop
+from cosim.master.native import ALGORITHMS as NATIVE_ALGORITHMS
+from cosim.master.native import CHUNK, NativeLoop, native_loop, unavailable_reason
 from cosim.master.result import Result
 from cosim.master.system import System
 
@@ -138,7 +139,7 @@ def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float,
         if algorithm == "adaptive":
             return _run_adaptive(coupling, recording, start_time, stop_time, step_size, n_steps, control,
                                  dict(sample_periods or {}), progress)
-        loop = native_loop(coupling) if native and algorithm in ("jacobi", "gauss-seidel") else None
+        loop = native_loop(coupling) if native and algorithm in NATIVE_ALGORITHMS else None
         if loop:
             return _run_native(loop, recording, start_time, step_size, n_steps, progress)
         for k in range(n_steps):
@@ -346,6 +347,8 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
         problems += [f"adaptive step control: {p}" for p in (control or StepControl()).problems()]
     if problems:
         raise SystemValidationError(problems, str(system.path))
+    if native and algorithm in NATIVE_ALGORITHMS and unavailable_reason():
+        warnings.append(f"the {algorithm} time loop ran in Python, not in C: {unavailable_reason()}")
     order = execution_order(system, descriptions)
     slaves = {}
     for name in order:

@@ -17,6 +17,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,8 @@ CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra")
 #: Steps per call of the C loop: the granularity of progress reports.
 CHUNK = 1000
 CALLS = ("fmi2DoStep", "fmi2GetReal", "fmi2SetReal")
+#: The algorithms whose time loop runs in C.
+ALGORITHMS = ("jacobi", "gauss-seidel")
 NOT_FINITE = 3
 
 
@@ -99,15 +102,22 @@ def unavailable_reason() -> str | None:
     return str(run_steps) if isinstance(run_steps, NativeBuildError) else None
 
 
-class Failure(Exception):
-    """A call of the C loop failed: ``slave`` (its index in the order, None for a non-finite
-    output), ``function`` and ``status``; for a non-finite output, its ``position`` in the row."""
+@dataclass(frozen=True)
+class Failure:
+    """What stopped the C loop early: the ``slave`` whose call failed (its index in the order; None
+    for a non-finite output), its ``function`` and ``status``; for a non-finite output, its
+    ``position`` in the row."""
 
-    def __init__(self, failure: _Failure):
-        super().__init__("native loop failure")
-        self.slave = None if failure.slave < 0 else failure.slave
-        self.function = None if failure.call == NOT_FINITE else CALLS[failure.call]
-        self.status, self.position = failure.status, failure.position
+    slave: int | None
+    function: str | None
+    status: int
+    position: int
+
+    @classmethod
+    def of(cls, failure: _Failure) -> Failure:
+        not_finite = failure.call == NOT_FINITE
+        return cls(None if failure.slave < 0 else failure.slave, None if not_finite else CALLS[failure.call],
+                   failure.status, failure.position)
 
 
 class NativeLoop:
@@ -150,7 +160,7 @@ class NativeLoop:
         done = self._run_steps(int(gauss_seidel), self._slaves, len(self._slaves), t0, h, first, count,
                                self.latest.ctypes.data, self.width, rows.ctypes.data, ctypes.byref(failure))
         self._sync()
-        return rows[:done], (Failure(failure) if done < count else None)
+        return rows[:done], (Failure.of(failure) if done < count else None)
 
     def _sync(self) -> None:
         """The coupling's newest outputs and set inputs from the C loop's."""

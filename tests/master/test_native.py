@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from cosim.master import SimulationError, read_system, run, simulate
+from cosim.master import SimulationError, native, read_system, run, simulate
 from cosim.master import execution as execution_module
 from cosim.master.native import CHUNK, NativeBuildError, compile_library, native_loop, unavailable_reason
 from cosim.master.system import Component, Connection, Connector, System
@@ -77,9 +77,9 @@ def test_a_failure_ends_both_loops_alike(paper_build, algorithm, failure, native
     stop) at the same time, with the same results up to it."""
     system = loop_of_two(paper_build, **{failure: 0.305})
     outcomes = []
-    for native in (True, False):
+    for in_c in (True, False):
         try:
-            result = simulate(system, algorithm, native=native)
+            result = simulate(system, algorithm, native=in_c)
             outcomes.append((None, result))
         except SimulationError as err:
             outcomes.append(((str(err), err.component, err.variable, err.time), err.result))
@@ -111,3 +111,13 @@ def test_compile_errors_are_reported(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", os.fspath(tmp_path))
     with pytest.raises(NativeBuildError, match="gcc not found on PATH"):
         compile_library(broken, ("-shared",), cache_dir=tmp_path)
+
+
+def test_without_a_compiler_the_python_loop_runs_and_says_why(paper_build, monkeypatch, native_runs):
+    in_c = simulate(loop_of_two(paper_build), "gauss-seidel")
+    assert not any("time loop" in w for w in in_c.warnings)
+    monkeypatch.setattr(native, "_library", lambda: NativeBuildError("gcc not found on PATH: it compiles fixed_step.c"))
+    in_python = simulate(loop_of_two(paper_build), "gauss-seidel")
+    assert native_runs == [1]
+    assert any("gauss-seidel time loop ran in Python, not in C: gcc not found" in w for w in in_python.warnings)
+    assert np.array_equal(in_c["a.y_lag"], in_python["a.y_lag"])
