@@ -3,12 +3,18 @@
 Prints measured wall times and ratios (not a test; run ``python benchmarks/bench_master.py``):
 
 1. the 50 s paper burn with the default adaptive algorithm against the monolithic reference,
-   side by side: steps, rejections, FMU calls and the time per call;
+   side by side (interleaved, best of REPEAT, every time printed): steps, rejections, FMU calls
+   and the time per call;
 2. the same burn at a fixed 1 ms: our master (Gauss-Seidel and Jacobi, their time loop in C; and
    Gauss-Seidel in Python) and libcosim on the same SSP (``numWorkerThreads="0"``: serial);
-3. the master's cost per macro step on a trivial two-FMU loop, against libcosim (``per_step``).
+3. the master's cost per macro step on a trivial two-FMU loop, against libcosim: both in fresh
+   interpreters (neither carries the state of earlier runs: the FMUs' Python code runs in the
+   host's interpreter), from runs of two lengths (the difference cancels loading and
+   initialization, which libcosim's ``simulate_until`` leaves out and our ``simulate``
+   includes), interleaved, best of REPEAT.
 
-libcosim runs in a fresh interpreter (cosim.tools.isolated.run_isolated), our master in this process.
+libcosim runs in a fresh interpreter (cosim.tools.isolated.run_isolated); our master runs in this
+process for 1. and 2.
 Targets (issue 11): the default run <= 2x the reference and under 3 s; Gauss-Seidel at 1 ms
 <= 1.1x libcosim; the trivial loop <= 1.5x libcosim per step.
 """
@@ -43,6 +49,14 @@ ex = CosimExecution.from_ssp_file(PAYLOAD["ssd"])
 start = time.perf_counter()
 ok = ex.simulate_until(int(round(PAYLOAD["stop"] * 1e9)))
 emit({"seconds": time.perf_counter() - start, "ok": ok})
+"""
+OURS = """
+import time
+from cosim.master import read_system, simulate
+system = read_system(PAYLOAD["ssd"])
+start = time.perf_counter()
+simulate(system, "jacobi", stop_time=PAYLOAD["stop"], native=PAYLOAD["native"])
+emit({"seconds": time.perf_counter() - start})
 """
 BURN, STEP, LOOP_STEPS, REPEAT = 50.0, 1e-3, 20000, 3
 
@@ -110,15 +124,20 @@ def main() -> None:
         write_ssd(loop, out / "trivial_loop.ssd")
 
         print(f"Paper burn: {BURN:g} s, the default run (adaptive) against the monolithic reference")
-        started = time.perf_counter()
-        default = simulate(paper, stop_time=BURN)
-        ours = time.perf_counter() - started
-        reference = timed(simulate_reference, paper_scenario())
+        runs, references = [], []
+        for _ in range(REPEAT):                   # interleaved, so that a slow spell of the machine hits both
+            started = time.perf_counter()
+            default = simulate(paper, stop_time=BURN)
+            runs.append(time.perf_counter() - started)
+            references.append(timed(simulate_reference, paper_scenario()))
+        ours, reference = min(runs), min(references)
         calls = counted_calls(paper)
         total = sum(calls.values())
         h = default.step_sizes
-        print(f"  tvc-cosim run (adaptive)        {ours:7.2f} s   {ours / reference:5.2f} x the reference")
-        print(f"  monolithic reference (DOP853)   {reference:7.2f} s")
+        print(f"  tvc-cosim run (adaptive)        {ours:7.2f} s   {ours / reference:5.2f} x the reference   "
+              f"(best of {', '.join(f'{t:.2f}' for t in runs)})")
+        print(f"  monolithic reference (DOP853)   {reference:7.2f} s                      "
+              f"(best of {', '.join(f'{t:.2f}' for t in references)})")
         print(f"  {len(h)} steps ({int(default.rejections.sum())} rejected), h from {h.min():.2e} to {h.max():.2e} s")
         print(f"  {total} FMU calls ({', '.join(f'{k} {v}' for k, v in sorted(calls.items()))}): "
               f"{ours / total * 1e6:.1f} us per call")
@@ -137,23 +156,21 @@ def main() -> None:
         print("  target: Gauss-Seidel <= 1.1 x libcosim")
 
         print(f"\nTrivial two-FMU loop: seconds per step = (T({LOOP_STEPS}) - T({LOOP_STEPS // 10})) / "
-              f"{LOOP_STEPS - LOOP_STEPS // 10} steps, best of {REPEAT}")
+              f"{LOOP_STEPS - LOOP_STEPS // 10} steps, each master in a fresh interpreter, best of {REPEAT}")
         ssd = str(out / "trivial_loop.ssd")
-        ours = per_step(lambda n: timed(simulate, loop, "jacobi", stop_time=n * STEP))
-        python_loop = per_step(lambda n: timed(simulate, loop, "jacobi", stop_time=n * STEP, native=False))
-        theirs = per_step(lambda n: run_isolated(LIBCOSIM, {"ssd": ssd, "stop": n * STEP}, timeout=600)["seconds"])
+        masters = {"ours": (OURS, {"native": True}), "python": (OURS, {"native": False}), "libcosim": (LIBCOSIM, {})}
+        per_step = {name: [] for name in masters}
+        for _ in range(REPEAT):                   # interleaved, so that a slow spell of the machine hits all
+            for name, (source, options) in masters.items():
+                seconds = {n: run_isolated(source, {"ssd": ssd, "stop": n * STEP, **options}, timeout=600)["seconds"]
+                           for n in (LOOP_STEPS, LOOP_STEPS // 10)}
+                per_step[name].append((seconds[LOOP_STEPS] - seconds[LOOP_STEPS // 10])
+                                      / (LOOP_STEPS - LOOP_STEPS // 10))
+        ours, python_loop, theirs = (min(per_step[name]) for name in masters)
         print(f"  tvc-cosim master (Jacobi)  {ours * 1e6:7.1f} us/step")
         print(f"  the same Jacobi in Python  {python_loop * 1e6:7.1f} us/step   {python_loop / theirs:5.2f} x libcosim")
         print(f"  libcosim (serial)          {theirs * 1e6:7.1f} us/step")
         print(f"  ratio                      {ours / theirs:7.2f} x   (target <= 1.5 x)")
-
-
-def per_step(seconds_for) -> float:
-    """Seconds per step, from ``seconds_for(n)`` (the wall time of a run of n steps) at two lengths:
-    the difference cancels what does not grow with the steps (loading, initialization), which
-    libcosim's figure (``simulate_until`` only) leaves out and ours (``simulate``) includes."""
-    long, short = LOOP_STEPS, LOOP_STEPS // 10
-    return min((seconds_for(long) - seconds_for(short)) / (long - short) for _ in range(REPEAT))
 
 
 if __name__ == "__main__":
