@@ -49,7 +49,10 @@ def compile_library(source: Path, cflags, libs=(), cache_dir: Path | None = None
         version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as err:
         raise NativeBuildError(f"{compiler} --version failed: {err}") from err
-    digest = hashlib.sha256(Path(source).read_bytes())
+    try:
+        digest = hashlib.sha256(Path(source).read_bytes())
+    except OSError as err:
+        raise NativeBuildError(f"cannot read {source}: {err}") from None
     digest.update(" ".join((*cflags, *libs, version)).encode())
     cache_dir = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / f"tvc_native-{os.getuid()}"
     cache_dir.mkdir(parents=True, exist_ok=True)

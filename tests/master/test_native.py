@@ -108,6 +108,8 @@ def test_compile_errors_are_reported(tmp_path, monkeypatch):
     broken.write_text("int broken(void) { return }\n")
     with pytest.raises(NativeBuildError, match=r"(?s)compiling .*broken\.c failed .*error: expected expression"):
         compile_library(broken, ("-shared", "-fPIC"), cache_dir=tmp_path)
+    with pytest.raises(NativeBuildError, match=r"cannot read .*missing\.c"):
+        compile_library(tmp_path / "missing.c", ("-shared",), cache_dir=tmp_path)
     monkeypatch.setenv("PATH", os.fspath(tmp_path))
     with pytest.raises(NativeBuildError, match="gcc not found on PATH"):
         compile_library(broken, ("-shared",), cache_dir=tmp_path)
