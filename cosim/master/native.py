@@ -88,9 +88,12 @@ def _library():
     """The compiled loop (through PyDLL: the GIL stays held, as a Python FMU needs it), or the
     NativeBuildError that kept it from being built."""
     try:
-        library = ctypes.PyDLL(str(compile_library(SOURCE, CFLAGS, ("-lm",))))
+        path = compile_library(SOURCE, CFLAGS, ("-lm",))
+        library = ctypes.PyDLL(str(path))
     except NativeBuildError as err:
         return err
+    except OSError as err:                     # a cached library that does not load
+        return NativeBuildError(f"cannot load {path}: {err}")
     run_steps = library.tvc_run_steps
     run_steps.restype = ctypes.c_long
     run_steps.argtypes = (ctypes.c_int, ctypes.POINTER(_Slave), ctypes.c_int, ctypes.c_double, ctypes.c_double,

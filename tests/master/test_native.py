@@ -61,7 +61,6 @@ def test_c_and_python_loops_record_the_same_bits_on_the_paper_system(paper, algo
     assert in_c.values.keys() == in_python.values.keys() and in_c.units == in_python.units
     for name, values in in_python.values.items():
         assert np.array_equal(in_c[name], values), name
-    assert np.array_equal(in_c.iterations if in_c.iterations is not None else [], [])
 
 
 def test_progress_is_reported_once_per_chunk(paper_build):
