@@ -18,6 +18,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import NamedTuple
 
+from cosim.physics.gimbal_motor import applied_voltage
+
 
 class ArmatureDrive(NamedTuple):
     """The drive quantities at one instant (the paper's Table 3 roles)."""
@@ -62,7 +64,7 @@ class ArmatureMotor:
 
     def current_rate(self, current: float, V_cmd: float, beta_dot: float) -> float:
         """di/dt [A/s] at armature current [A], voltage command [V] and gimbal rate [rad/s]."""
-        u = min(max(V_cmd, -self.u_max), self.u_max)
+        u = applied_voltage(V_cmd, self.u_max)
         return (u - self.R_a * current - self.k_e * self.n_gear * beta_dot) / self.L_a
 
     def drive(self, current: float, V_cmd: float, beta_dot: float) -> ArmatureDrive:
@@ -72,5 +74,5 @@ class ArmatureMotor:
         T_m = self.k_t * current
         T_sh = T_m - self.b_v * w_m - self.T_c * blend
         s = math.copysign(1.0, T_sh) * blend if T_sh else 0.0
-        return ArmatureDrive(self.n_gear * T_sh * self.eta ** s, min(max(V_cmd, -self.u_max), self.u_max),
-                             w_m, T_m, current)
+        return ArmatureDrive(self.n_gear * T_sh * self.eta ** s, applied_voltage(V_cmd, self.u_max), w_m, T_m,
+                             current)
