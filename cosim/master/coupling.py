@@ -38,7 +38,6 @@ class Coupling:
             self.sources[c.end_element].append((c.start_element,
                                                 self.outputs[c.start_element].index(c.start_connector)))
         self.read, self.write, self.do_step = {}, {}, {}
-        self._feeds: list = []          # (name, writer, sources) of the slaves with connected inputs
         self.latest = {}
         self.current_inputs = {}
         self.increments = {}
@@ -70,7 +69,6 @@ class Coupling:
         self.read = {n: self.slaves[n].make_reader(self.outputs[n]) for n in self.order}
         self.write = {n: self.slaves[n].make_writer(self.inputs[n]) for n in self.order}
         self.do_step = {n: self.slaves[n].make_stepper() for n in self.order}
-        self._feeds = [(n, self.write[n], self.sources[n]) for n in self.order if self.sources[n]]
         self.latest = {n: self.read[n]() for n in self.order}
         for _ in self.order:
             self.refresh(self.order)
@@ -91,11 +89,8 @@ class Coupling:
     def exchange(self) -> None:
         """Set every slave's connected inputs to the newest outputs of their sources, in execution
         order (one pass: what Jacobi does after every step)."""
-        latest, current = self.latest, self.current_inputs
-        for name, write, sources in self._feeds:
-            values = [latest[src][i] for src, i in sources]
-            write(values)
-            current[name] = values
+        for name in self.order:
+            self.set_inputs(name, self.inputs_for(name))
 
     def set_inputs(self, name: str, values: Sequence[float]) -> None:
         """Set ``name``'s connected inputs (no call for a slave without any)."""

@@ -170,7 +170,6 @@ def _run_native(loop: NativeLoop, recording: _Recording, t0: float, h: float, n_
     while done < n_steps:
         rows, failure = loop.run(gauss_seidel, t0, h, done, min(CHUNK, n_steps - done))
         recording.extend(t0 + np.arange(done + 1, done + 1 + len(rows)) * h, rows)
-        recording.iterations.extend([1] * len(rows))
         done += len(rows)
         if failure is not None and failure.slave is None:
             n, v = recording.names[failure.position]
@@ -347,8 +346,9 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
         problems += [f"adaptive step control: {p}" for p in (control or StepControl()).problems()]
     if problems:
         raise SystemValidationError(problems, str(system.path))
-    if native and algorithm in NATIVE_ALGORITHMS and unavailable_reason():
-        warnings.append(f"the {algorithm} time loop ran in Python, not in C: {unavailable_reason()}")
+    no_c_loop = unavailable_reason() if native and algorithm in NATIVE_ALGORITHMS else None
+    if no_c_loop:
+        warnings.append(f"the {algorithm} time loop ran in Python, not in C: {no_c_loop}")
     order = execution_order(system, descriptions)
     slaves = {}
     for name in order:
