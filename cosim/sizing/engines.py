@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 
 from cosim.master import simulate
@@ -10,23 +9,25 @@ from cosim.paper.cosimulation import trajectory
 from cosim.physics.params import Scenario
 from cosim.reference.monolithic import simulate_reference
 from cosim.reference.trajectory import Trajectory
+from cosim.tools.cache import private_dir
 from cosim.tools.fmu_build import ensure_fmus
 from cosim.tools.systems import paper_system
 
 ENGINES = ("reference", "cosim")
-FMU_CACHE = Path(tempfile.gettempdir()) / "tvc-cosim-fmus"
 
 
-def fmu_dir(cache: Path = FMU_CACHE) -> Path:
-    """Folder with the three FMUs, built into ``cache`` unless there and current."""
+def fmu_dir(cache: Path | None = None) -> Path:
+    """Folder with the three FMUs, built into ``cache`` (default: ``fmus`` of the private cache,
+    ``cosim.tools.cache``) unless there and current."""
+    cache = Path(cache) if cache is not None else private_dir("fmus")
     ensure_fmus(cache)
-    return Path(cache)
+    return cache
 
 
 def run(scenario: Scenario, engine: str = "reference", fmus: Path | None = None) -> Trajectory:
     """Simulate ``scenario`` over its burn: the monolithic reference, or the co-simulation
     (Gauss-Seidel at the shipped system's 1 ms macro step) of the FMUs in ``fmus`` (default: built into
-    FMU_CACHE)."""
+    the private cache, ``fmu_dir()``)."""
     if engine == "reference":
         return simulate_reference(scenario)
     if engine == "cosim":

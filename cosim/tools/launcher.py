@@ -27,12 +27,11 @@ import platform
 import site
 import sys
 import sysconfig
-import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from cosim.master.native import NativeBuildError, compile_library
+from cosim.tools.cache import CacheError, compile_library, publish
 from cosim.tools.sources import BuildError, Sources
 
 #: The environment variable that overrides the recorded libpython path (read by the launcher).
@@ -59,13 +58,13 @@ def supported() -> bool:
     return sys.platform.startswith("linux") and platform.machine().lower() in ("x86_64", "amd64")
 
 
-def compile_launcher(source: Path, cache_dir: Path | None = None) -> Path:
-    """The launcher compiled from ``source`` (``tvc_launcher.c``), cached per hash of the source,
-    flags and compiler in ``cache_dir`` (default ``<tmp>/tvc_native-<uid>``); LauncherError if gcc
-    is missing or fails (with its output)."""
+def compile_launcher(source: Path) -> Path:
+    """The launcher compiled from ``source`` (``tvc_launcher.c``) into the private cache
+    (``cache.compile_library``); LauncherError if gcc is missing, fails (with its output) or hangs,
+    or the cache cannot be used."""
     try:
-        return compile_library(source, CFLAGS, LIBS, cache_dir)
-    except NativeBuildError as err:
+        return compile_library(source, CFLAGS, LIBS)
+    except CacheError as err:
         raise LauncherError(f"the FMU launcher: {err}") from None
 
 
@@ -152,9 +151,9 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
                 f"resources/{PYTHON_FILE}": python_config().encode(),
                 f"resources/{RULES_FILE}": variable_rules(md).encode(),
                 f"resources/{LAUNCHER_COPY}": launcher_source}
-    handle, partial = tempfile.mkstemp(prefix=f".{fmu.stem}.", suffix=".fmu.tmp", dir=fmu.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream, zipfile.ZipFile(stream, "w", zipfile.ZIP_DEFLATED) as out:
+
+    def write(partial: Path) -> None:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
             for name, (info, data) in entries.items():
                 if name not in replaced:
                     out.writestr(info, data)
@@ -164,7 +163,5 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
                 info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
                 out.writestr(info, data)
         os.chmod(partial, fmu.stat().st_mode & 0o777)
-        os.replace(partial, fmu)
-    except BaseException:
-        Path(partial).unlink(missing_ok=True)
-        raise
+
+    publish(fmu, write)
