@@ -3,19 +3,25 @@
 Not shipped inside the FMUs. Each FMU carries its own copy of the shipped packages
 (``sources.SHIPPED_PACKAGES``) under a name of its own, with its ``BUILD_STAMP.json``;
 ``build_all`` also writes the build manifest (``manifest.py``), which ``ensure_built`` checks.
+
+Every artifact is written under a temporary name in the build folder and renamed (a reader sees a
+whole file or none), and builders of one folder take turns (``build_lock``): a second process
+waits, then finds the build current.
 """
 
 from __future__ import annotations
 
 import ast
+import contextlib
 import html
 import json
+import os
 import platform
 import re
 import shutil
 import sys
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import numpy
@@ -23,7 +29,8 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
-from cosim.tools.launcher import install_launcher
+from cosim.tools.cache import file_lock
+from cosim.tools.launcher import compile_launcher, install_launcher, supported
 from cosim.tools.manifest import (
     MANIFEST_FILE,
     build_stamp,
@@ -39,6 +46,8 @@ from cosim.tools.vendor_build import build_vendor_motor
 
 #: The system ``ensure_built`` returns: the paper scenario.
 PAPER_SYSTEM = "tvc_paper.ssp"
+#: The lock file in a build folder (``build_lock``).
+LOCK_FILE = ".build.lock"
 
 
 #: An import of the project's top-level package (the start of the line; rewritten when staging).
@@ -107,7 +116,9 @@ def write_documentation(folder: Path, script: Path, build_hash: str) -> Path:
 
 def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = None,
                sources: Sources | None = None) -> dict[str, Path]:
-    """Build one FMU per pythonfmu script, each with its own renamed copy of the shipped packages.
+    """Build one FMU per pythonfmu script, each with its own renamed copy of the shipped packages,
+    under the folder's build lock; each FMU is built in a staging folder inside ``out_dir`` (removed
+    afterwards, also on failure) and renamed into place.
 
     Parameters
     ----------
@@ -130,27 +141,49 @@ def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = N
     missing = [str(path) for path in paths.values() if not path.is_file()]
     if missing:
         raise BuildError(f"FMU scripts not found: {', '.join(missing)}")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if supported():
+        compile_launcher(sources.launcher_source)     # a compiler or cache problem stops the build before any FMU
     built = {}
     saved_path = list(sys.path)
-    try:
-        for name, script in paths.items():
-            with tempfile.TemporaryDirectory(prefix=f"tvc_stage_{name}_") as stage:
-                staged_script, package = stage_fmu(Path(stage), script, sources)
-                documentation = write_documentation(Path(stage) / "documentation", script,
-                                                    combined_hash(fmu_inputs(sources, script))).parent
-                try:
-                    built[name] = Path(FmuBuilder.build_FMU(staged_script, dest=out_dir / f"{name}.fmu",
-                                                            project_files=[package],
-                                                            documentation_folder=documentation))
-                    install_launcher(built[name], sources)
-                finally:    # pythonfmu imported the staged code to describe it: forget it again
-                    for module in [m for m in sys.modules if m == staged_script.stem
-                                   or m.split(".")[0] == package.name]:
-                        del sys.modules[module]
-    finally:
-        sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path
+    with build_lock(out_dir), tempfile.TemporaryDirectory(prefix=".tvc-build-", dir=out_dir) as staging:
+        try:
+            for name, script in paths.items():
+                built[name] = _build_fmu(name, script, sources, Path(staging), out_dir)
+        finally:
+            sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path
     return built
+
+
+def _build_fmu(name: str, script: Path, sources: Sources, staging: Path, out_dir: Path) -> Path:
+    """Build the FMU ``name`` from ``script`` in ``staging``, then rename it to ``out_dir/<name>.fmu``."""
+    with tempfile.TemporaryDirectory(prefix=f"tvc_stage_{name}_") as stage:
+        staged_script, package = stage_fmu(Path(stage), script, sources)
+        documentation = write_documentation(Path(stage) / "documentation", script,
+                                            combined_hash(fmu_inputs(sources, script))).parent
+        try:
+            fmu = Path(FmuBuilder.build_FMU(staged_script, dest=staging / f"{name}.fmu", project_files=[package],
+                                            documentation_folder=documentation))
+            install_launcher(fmu, sources)
+        finally:    # pythonfmu imported the staged code to describe it: forget it again
+            for module in [m for m in sys.modules if m == staged_script.stem or m.split(".")[0] == package.name]:
+                del sys.modules[module]
+    target = out_dir / f"{name}.fmu"
+    os.replace(fmu, target)
+    return target
+
+
+@contextlib.contextmanager
+def build_lock(out_dir: Path) -> Iterator[None]:
+    """Hold the build lock of the folder ``out_dir`` (created if missing): ``flock`` on its
+    ``.build.lock``, so that a second process building the same folder waits for the first. A folder
+    this user cannot write is not locked (nothing can be built there)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if not os.access(out_dir, os.W_OK):
+        yield
+        return
+    with file_lock(out_dir / LOCK_FILE):
+        yield
 
 
 def build_all(out_dir: str | Path, sources: Sources | None = None) -> dict[str, Path]:
@@ -165,29 +198,33 @@ def build_all(out_dir: str | Path, sources: Sources | None = None) -> dict[str, 
     """
     sources = sources or Sources()
     out_dir = Path(out_dir)
-    (out_dir / MANIFEST_FILE).unlink(missing_ok=True)     # a build that stops half-way is not current
-    built = build_fmus(out_dir, sources=sources)
-    built["vendor_motor"] = build_vendor_motor(out_dir, source_dir=sources.vendor_dir)
-    built["tvc_paper"] = write_paper_ssp(out_dir)
-    built["tvc_vendor_motor"] = write_vendor_ssp(out_dir)
-    built["manifest"] = write_manifest(out_dir, sources)
+    with build_lock(out_dir):
+        (out_dir / MANIFEST_FILE).unlink(missing_ok=True)     # a build that stops half-way is not current
+        built = build_fmus(out_dir, sources=sources)
+        built["vendor_motor"] = build_vendor_motor(out_dir, source_dir=sources.vendor_dir)
+        built["tvc_paper"] = write_paper_ssp(out_dir)
+        built["tvc_vendor_motor"] = write_vendor_ssp(out_dir)
+        built["manifest"] = write_manifest(out_dir, sources)
     return built
 
 
 def ensure_fmus(out_dir: str | Path, sources: Sources | None = None) -> dict[str, Path]:
     """The three FMUs in ``out_dir``, built there first unless they are there and current
-    (nothing else: no vendor motor, no systems)."""
+    (nothing else: no vendor motor, no systems). Checked and built under the folder's build lock."""
     out_dir = Path(out_dir)
     paths = {name: out_dir / f"{name}.fmu" for name in FMU_SCRIPTS}
-    if (not all(path.is_file() and build_stamp(path) for path in paths.values())   # an FMU of ours, stamped
-            or stale_fmus(paths.values(), sources)):
-        build_fmus(out_dir, sources=sources)
+    with build_lock(out_dir):
+        if (not all(path.is_file() and build_stamp(path) for path in paths.values())   # an FMU of ours, stamped
+                or stale_fmus(paths.values(), sources)):
+            build_fmus(out_dir, sources=sources)
     return paths
 
 
 def ensure_built(out_dir: str | Path, sources: Sources | None = None) -> Path:
-    """The paper system in ``out_dir``, built there first unless the build there is current."""
+    """The paper system in ``out_dir``, built there first unless the build there is current
+    (checked under the folder's build lock: a second process waits, then finds the build current)."""
     out_dir = Path(out_dir)
-    if stale_build(out_dir, sources):
-        build_all(out_dir, sources)
+    with build_lock(out_dir):
+        if stale_build(out_dir, sources):
+            build_all(out_dir, sources)
     return out_dir / PAPER_SYSTEM

@@ -24,6 +24,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from cosim.fmi.slave import STAMP_FILE
+from cosim.tools.cache import publish
 from cosim.tools.sources import FMU_SCRIPTS, Sources
 
 MANIFEST_FILE = "manifest.json"
@@ -90,12 +91,12 @@ def build_inputs(sources: Sources) -> dict[str, dict[str, str]]:
 
 
 def write_manifest(out_dir: Path, sources: Sources) -> Path:
-    """Write ``out_dir/manifest.json``: each artifact's combined hash and input hashes."""
+    """Write ``out_dir/manifest.json`` (under a temporary name, then renamed): each artifact's combined
+    hash and input hashes."""
     manifest = {name: {"hash": combined_hash(inputs), "inputs": inputs}
                 for name, inputs in build_inputs(sources).items()}
-    path = Path(out_dir) / MANIFEST_FILE
-    path.write_text(json.dumps(manifest, indent=1, sort_keys=True) + "\n", encoding="utf-8")
-    return path
+    text = json.dumps(manifest, indent=1, sort_keys=True) + "\n"
+    return publish(Path(out_dir) / MANIFEST_FILE, lambda partial: partial.write_text(text, encoding="utf-8"))
 
 
 def changes(built: dict[str, str], current: dict[str, str]) -> list[str]:

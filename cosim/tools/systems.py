@@ -16,6 +16,7 @@ from cosim.master import write_ssp
 from cosim.master.fmu_slave import variable_unit
 from cosim.master.system import Component, Connection, Connector, System
 from cosim.physics.params import Scenario
+from cosim.tools.cache import publish
 
 #: The spacecraft outputs the controller feeds back (Eq 11's X and the wheel momenta).
 CONTROLLER_INPUTS = ("phi", "theta", "omega_x", "omega_y", "beta", "beta_dot", "h_rx", "h_ry")
@@ -61,9 +62,10 @@ def paper_system(fmu_dir: str | Path, scenario: Scenario | None = None) -> Syste
 
 
 def write_paper_ssp(fmu_dir: str | Path, path: str | Path | None = None) -> Path:
-    """Write ``tvc_paper.ssp`` (the three FMUs inside) next to the FMUs."""
+    """Write ``tvc_paper.ssp`` (the three FMUs inside) next to the FMUs (under a temporary name, then renamed)."""
     fmu_dir = Path(fmu_dir)
-    return write_ssp(paper_system(fmu_dir), path or fmu_dir / "tvc_paper.ssp")
+    system = paper_system(fmu_dir)
+    return publish(Path(path or fmu_dir / "tvc_paper.ssp"), lambda partial: write_ssp(system, partial))
 
 
 #: How the vendor motor's own variable names map onto the paper system's motor interface.
@@ -92,7 +94,7 @@ def vendor_motor_system(paper: System, vendor_fmu: str | Path) -> System:
 
 
 def write_vendor_ssp(fmu_dir: str | Path, path: str | Path | None = None) -> Path:
-    """Write ``tvc_vendor_motor.ssp``: the paper system with ``vendor_motor.fmu`` swapped in."""
+    """Write ``tvc_vendor_motor.ssp``: the paper system with ``vendor_motor.fmu`` swapped in (renamed into place)."""
     fmu_dir = Path(fmu_dir)
     system = vendor_motor_system(paper_system(fmu_dir), fmu_dir / "vendor_motor.fmu")
-    return write_ssp(system, path or fmu_dir / "tvc_vendor_motor.ssp")
+    return publish(Path(path or fmu_dir / "tvc_vendor_motor.ssp"), lambda partial: write_ssp(system, partial))

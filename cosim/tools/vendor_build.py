@@ -21,6 +21,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from cosim.tools.cache import CacheError, publish, run_compiler
 from cosim.tools.sources import BuildError, Sources
 
 #: Name of the FMU file written by :func:`build_vendor_motor`.
@@ -81,8 +82,9 @@ def _binary_dir() -> tuple[str, str]:
 
 
 def compile_binary(source_dir: Path, output: Path, cc: str | None = None,
-                   strict: bool = False) -> str:
-    """Compile ``source_dir/sources`` into the shared library ``output`` with gcc (or ``$CC``).
+                   strict: bool = False, timeout: float = 120.0) -> str:
+    """Compile ``source_dir/sources`` into the shared library ``output`` with gcc (or ``$CC``),
+    which gets ``timeout`` seconds.
 
     Returns the compiler's diagnostics (empty when clean). ``strict`` adds ``-Werror``.
     """
@@ -95,7 +97,10 @@ def compile_binary(source_dir: Path, output: Path, cc: str | None = None,
     src = Path(source_dir) / "sources"
     command = [cc, *CFLAGS, *(["-Werror"] if strict else []), f"-I{src}", f"-I{fmi2_include_dir()}",
                *[str(src / name) for name in sources], "-o", str(output), "-lm"]
-    result = subprocess.run(command, capture_output=True, text=True)
+    try:
+        result = run_compiler(command, timeout)
+    except CacheError as err:
+        raise VendorBuildError(str(err)) from None
     if result.returncode != 0:
         raise VendorBuildError(f"compilation failed ({' '.join(command)}):\n{result.stderr}")
     return (result.stdout + result.stderr).strip()
@@ -110,11 +115,13 @@ def _stage(source_dir: Path, stage: Path) -> None:
 
 
 def _zip(stage: Path, fmu: Path) -> None:
-    tmp = fmu.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
-        for path in sorted(p for p in stage.rglob("*") if p.is_file()):
-            archive.write(path, path.relative_to(stage).as_posix())
-    os.replace(tmp, fmu)
+    """Zip ``stage`` into ``fmu`` (under a temporary name, then renamed)."""
+    def write(partial: Path) -> None:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+            for path in sorted(p for p in stage.rglob("*") if p.is_file()):
+                archive.write(path, path.relative_to(stage).as_posix())
+
+    publish(fmu, write)
 
 
 def build_vendor_motor(out_dir: str | Path, method: str = "gcc", cc: str | None = None,
