@@ -31,7 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.master.algorithms import MAX_STEPS, Algorithm, Step, StepFailure, step_count
 from cosim.master.coupling import Coupling
+from cosim.master.errors import SystemValidationError
 
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 2.0
 # 2-point Gauss-Legendre nodes on [0, 1]: the mean of a cubic over the step, exactly
@@ -109,6 +111,7 @@ class AdaptiveCoupling:
         self.history: list[tuple[float, dict[str, np.ndarray]]] = []
         self.peak = {n: np.zeros(len(coupling.inputs[n])) for n in coupling.order}
         self._saved_latest: dict[str, list[float]] = {}
+        self.non_finite: tuple[str, str, float] | None = None   # of the last attempt, before feed-through
 
     def start(self, t: float) -> None:
         """Take the interface values after initialization as the first point of the history."""
@@ -144,6 +147,7 @@ class AdaptiveCoupling:
             coupling.set_inputs(n, np.where(self.smooth[n], held[n], current[n]).tolist())
             coupling.do_step[n](t, h)
         coupling.latest = {n: coupling.read[n]() for n in coupling.order}
+        self.non_finite = coupling.first_non_finite()
         coupling.refresh(self.feedthrough)     # t + h values through direct feed-through
         self._end = self._actual()
         judged, self._jump = self._end, None
@@ -186,3 +190,101 @@ def sample_instants_after(t: float, periods: Mapping[str, float], stop: float) -
     period counts as at it), or ``stop`` if none comes before it."""
     following = [(math.floor(t / p + 1e-9) + 1) * p for p in periods.values()]
     return min([stop, *following])
+
+
+def landing(t: float, h: float, event: float, min_step: float) -> float:
+    """Where a step of h from t [s] ends: at ``event`` if it would end within ``min_step`` of it
+    or beyond it (no sliver of a step before an event), else at t + h."""
+    return event if t + h >= event - min_step else t + h
+
+
+class Adaptive(Algorithm):
+    """Steps of the error estimate (``AdaptiveCoupling``), each rejected one rolled back and
+    retried, meeting every instant k * period of ``sample_periods`` (component -> period [s]).
+    With a slave that cannot vary its step: steps of ``step_size`` [s], none rejected. Slaves
+    that cannot get/set their state get no rejections either: each step only sets the next one."""
+
+    name = "adaptive"
+    recorded = ("rejections",)
+
+    def __init__(self, step_size: float, control: StepControl | None = None,
+                 sample_periods: Mapping[str, float] | None = None):
+        super().__init__(step_size)
+        self.control = control or StepControl()
+        self.periods = {n: p for n, p in (sample_periods or {}).items() if p > 0}
+
+    def problems(self, coupling: Coupling, start_time: float, stop_time: float) -> list[str]:
+        found = [f"adaptive step control: {p}" for p in self.control.problems()]
+        self.fixed = [n for n, s in coupling.slaves.items() if not getattr(s, "can_vary_step", True)]
+        self.n_fixed = 0
+        if self.fixed:
+            try:
+                self.n_fixed = step_count(start_time, stop_time, self.step_size)
+            except SystemValidationError as err:
+                found += err.problems
+        elif not found and (stop_time - start_time) / self.control.max_step > MAX_STEPS:
+            found.append(f"{stop_time - start_time:.3g} s in steps of at most {self.control.max_step:g} s: "
+                         f"more than {MAX_STEPS:.0e} steps; use a longer max step or a shorter run")
+        return found
+
+    def start(self, coupling: Coupling, start_time: float, stop_time: float) -> None:
+        super().start(coupling, start_time, stop_time)
+        control = self.control
+        self.adaptive = AdaptiveCoupling(coupling, control, set(self.periods))
+        self.adaptive.start(start_time)
+        self.rollback = not self.n_fixed and all(s.can_get_set_state for s in coupling.slaves.values())
+        self.h = self.step_size if self.n_fixed else min(max(self.step_size, control.min_step), control.max_step)
+        self.previous, self.forced, self.accepted = 1.0, 0, 0
+
+    def finished(self, t: float) -> bool:
+        return self.accepted >= self.n_fixed if self.n_fixed else t >= self.stop_time
+
+    def step(self, t: float) -> Step:
+        coupling, control, adaptive = self.coupling, self.control, self.adaptive
+        slaves = coupling.slaves
+        rejected = 0
+        while True:
+            if self.n_fixed:
+                end = event = self.start_time + (self.accepted + 1) * self.step_size
+            else:
+                event = sample_instants_after(t, self.periods, self.stop_time)
+                end = landing(t, self.h, event, control.min_step)
+            if self.accepted + 1 + rejected > MAX_STEPS:
+                raise StepFailure(f"more than {MAX_STEPS:.0e} steps")
+            states = {n: slaves[n].get_state() for n in coupling.order} if self.rollback else {}
+            try:
+                error = adaptive.attempt(t, end - t)
+                proposal = control.next_step(end - t, error, self.previous, adaptive.order_in_use, grow=not rejected)
+                shorter = self.n_fixed == 0 and landing(t, proposal, event, control.min_step) < end
+                retry = error > 1.0 and self.rollback and shorter
+                if retry:
+                    for n in coupling.order:
+                        slaves[n].set_state(states[n])
+                    adaptive.reject()
+            finally:
+                coupling.free_states(states)
+            if not retry:
+                break
+            rejected += 1
+            self.h = proposal
+        self.forced += error > 1.0
+        self.previous = error
+        adaptive.accept(end)
+        if not self.n_fixed:
+            self.h = max(proposal, self.h) if end - t < self.h else proposal   # landing on an event keeps the step
+        self.accepted += 1
+        return Step(end, rejections=rejected, non_finite=adaptive.non_finite)
+
+    def warnings(self) -> list[str]:
+        said = []
+        if self.n_fixed:
+            said.append(f"{', '.join(self.fixed)} cannot vary the communication step: the adaptive algorithm "
+                        f"stepped at a fixed {self.step_size:g} s, no step rejected")
+        elif not self.rollback:
+            no_state = [n for n, s in self.coupling.slaves.items() if not s.can_get_set_state]
+            said.append(f"{', '.join(no_state)} cannot get/set its state: the adaptive algorithm "
+                        "rejected no step (each error estimate only set the next step)")
+        if self.forced:
+            said.append(f"{self.forced} step(s) accepted with an error estimate above 1"
+                        + (f" at the smallest step {self.control.min_step:g} s" if self.rollback else ""))
+        return said

@@ -4,6 +4,7 @@ exchange between steps."""
 from __future__ import annotations
 
 import contextlib
+import math
 import sys
 from collections.abc import Iterable, Mapping, Sequence
 
@@ -13,7 +14,7 @@ from cosim.master.system import Connection
 
 
 class Coupling:
-    """Slaves joined by connections, stepped by the functions of ``cosim.master.algorithms``.
+    """Slaves joined by connections, stepped by the algorithms of ``cosim.master.algorithms``.
 
     ``slaves`` maps component name to Slave; ``connections`` join a Real output (start) to a Real
     input (end); ``order`` is the execution order, every component once (for FMUs,
@@ -77,6 +78,17 @@ class Coupling:
         """The newest values of the outputs connected to ``name``'s inputs."""
         latest = self.latest
         return [latest[src][i] for src, i in self.sources[name]]
+
+    def first_non_finite(self) -> tuple[str, str, float] | None:
+        """The (component, output, value) of the first NaN or infinite newest output in execution
+        order, or None if every one is finite."""
+        for name in self.order:
+            values = self.latest[name]
+            if not math.isfinite(sum(values)):         # NaN and inf propagate through the sum
+                for variable, value in zip(self.outputs[name], values):
+                    if not math.isfinite(value):
+                        return name, variable, value
+        return None
 
     def refresh(self, names: Iterable[str]) -> None:
         """For each of ``names`` in turn: set its connected inputs to the newest outputs of their

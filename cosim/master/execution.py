@@ -1,273 +1,124 @@
-"""Running in time: ``run`` steps a ``Coupling`` of any slaves and records every output;
-``simulate`` checks a ``System`` of FMUs, builds their ``FmuSlave``s and runs them.
+"""Running in time: ``run`` is the one time loop, for every algorithm and any slaves; ``simulate``
+checks a ``System`` of FMUs, builds their ``FmuSlave``s and runs them.
 
-The fixed-step algorithms count time in whole steps, t_k = t0 + k h [s]; the stop time must be a
-whole number of steps after t0. The adaptive algorithm's steps follow its error estimate and end
-exactly at the stop time and at every sample instant. t0 is recorded after initialization,
-before the first step; the values read after a step are stamped with its end.
+The loop opens the coupling (initialization), asks the algorithm (``cosim.master.algorithms``)
+for one accepted step after another until it is finished, tells the observers
+(``cosim.master.observers``: the recording, progress) after each, and handles every failure in
+one place: a failed slave call, a step the algorithm cannot make, a non-finite output and an FMU
+ending the simulation. t0 is recorded after initialization, before the first step; the values
+read after a step are stamped with its end.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 
-import numpy as np
-
-from cosim.master.adaptive import AdaptiveCoupling, StepControl, sample_instants_after
-from cosim.master.algorithms import MAX_ITERATIONS, TOLERANCE, NotConverged, step_function
+from cosim.master.adaptive import Adaptive, StepControl
+from cosim.master.algorithms import (
+    MAX_ITERATIONS,
+    TOLERANCE,
+    Algorithm,
+    GaussSeidel,
+    Iterative,
+    Jacobi,
+    StepFailure,
+    step_count,
+)
 from cosim.master.checks import bound_value, check_system, load_model_descriptions
 from cosim.master.coupling import Coupling
 from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
-from cosim.master.native import ALGORITHMS as NATIVE_ALGORITHMS
-from cosim.master.native import CHUNK, NativeLoop, native_loop, unavailable_reason
+from cosim.master.observers import Observer, Progress, Recording
 from cosim.master.result import Result
 from cosim.master.system import System
 
-#: Most communication steps in one run (every output is recorded at each: memory grows with them).
-MAX_STEPS = 10_000_000
+#: Every algorithm by name, the default first.
+ALGORITHMS = ("adaptive", "jacobi", "gauss-seidel", "iterative")
 
 
-def step_count(start_time: float, stop_time: float, step_size: float) -> int:
-    """The whole number n >= 1 of steps with start_time + n step_size = stop_time [s] (to 1e-9
-    relative); SystemValidationError if there is none."""
-    n_steps = round((stop_time - start_time) / step_size) if step_size > 0 else 0
-    if n_steps > MAX_STEPS:
-        raise SystemValidationError([f"{n_steps:.3g} steps of {step_size:g} s to {stop_time:g} s: more than "
-                                     f"{MAX_STEPS:.0e}; use a longer step or a shorter run"])
-    if n_steps < 1 or not math.isclose(start_time + n_steps * step_size, stop_time, rel_tol=1e-9, abs_tol=1e-12):
-        raise SystemValidationError([f"stop time {stop_time} is not start time + a whole number of steps "
-                                     f"of {step_size}"])
-    return n_steps
+def make_algorithm(name: str, step_size: float, tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS,
+                   control: StepControl | None = None, sample_periods: Mapping[str, float] | None = None) -> Algorithm:
+    """The algorithm ``name`` with its settings: ``step_size`` [s] (adaptive: the first step);
+    ``tolerance`` and ``max_iterations`` for ``iterative``; ``control`` and ``sample_periods``
+    (component -> period [s]) for ``adaptive``. ValueError naming the choices for an unknown one."""
+    check_algorithm(name)
+    if name == "adaptive":
+        return Adaptive(step_size, control, sample_periods)
+    if name == "iterative":
+        return Iterative(step_size, tolerance, max_iterations)
+    return {"jacobi": Jacobi, "gauss-seidel": GaussSeidel}[name](step_size)
 
 
-class _Recording:
-    """The outputs of every slave at each communication point, and what each step took."""
-
-    def __init__(self, coupling: Coupling, algorithm: str, step_size: float):
-        self.coupling, self.algorithm, self.step_size = coupling, algorithm, step_size
-        self.names = [(n, v) for n in coupling.order for v in coupling.outputs[n]]
-        self.units = {f"{n}.{v}": coupling.slaves[n].units[v] for n, v in self.names}
-        self.times: list[float] = []
-        self.rows: list[list[float]] = []      # one list per communication point, since the last block
-        self.blocks: list[np.ndarray] = []      # the rows before, as arrays (points x outputs)
-        self.iterations: list[int] = []         # per step
-        self.rejections: list[int] = []         # per accepted step (adaptive)
-
-    def record(self, t: float) -> None:
-        """Append the newest outputs as the point ``t`` [s]; SimulationError naming the first
-        non-finite output (the result then ends before t)."""
-        values = [value for n in self.coupling.order for value in self.coupling.latest[n]]
-        if not math.isfinite(sum(values)):          # NaN and inf propagate through the sum
-            bad = [j for j, value in enumerate(values) if not math.isfinite(value)]
-            if bad:
-                n, v = self.names[bad[0]]
-                raise SimulationError(f"output is {values[bad[0]]}", n, v, t, self.result())
-        self.times.append(t)
-        self.rows.append(values)
-
-    def extend(self, times: np.ndarray, block: np.ndarray) -> None:
-        """Append the points ``times`` [s] with their rows of outputs ``block`` (points x outputs)."""
-        self.blocks.append(self._pending())
-        self.blocks.append(block)
-        self.times.extend(times.tolist())
-
-    def _pending(self) -> np.ndarray:
-        """The rows recorded one by one since the last block, as a block; they are taken out of ``rows``."""
-        block = np.array(self.rows, dtype=float).reshape(len(self.rows), len(self.names))
-        self.rows = []
-        return block
-
-    def result(self) -> Result:
-        self.blocks.append(self._pending())
-        table = np.concatenate(self.blocks)
-        self.blocks = [table]
-        count = len(table)
-        steps = max(count - 1, 0)
-        return Result(np.array(self.times, dtype=float),
-                      {f"{n}.{v}": table[:, j] for j, (n, v) in enumerate(self.names)}, self.units,
-                      self.algorithm, self.step_size,
-                      np.array(self.iterations[:steps], dtype=int) if self.algorithm == "iterative" else None,
-                      rejections=np.array(self.rejections[:steps], dtype=int) if self.algorithm == "adaptive" else None)
+def check_algorithm(name: str) -> None:
+    """ValueError naming the choices if ``name`` is no algorithm."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; choose one of {', '.join(ALGORITHMS)}")
 
 
-def run(coupling: Coupling, algorithm: str, start_time: float, stop_time: float, step_size: float,
-        start_values: Mapping[str, Mapping] | None = None, tolerance: float = TOLERANCE,
-        max_iterations: int = MAX_ITERATIONS, control: StepControl | None = None,
-        sample_periods: Mapping[str, float] | None = None,
-        progress: Callable[[float], None] | None = None, native: bool = True) -> Result:
+def run(coupling: Coupling, algorithm: str | Algorithm, start_time: float, stop_time: float,
+        step_size: float | None = None, start_values: Mapping[str, Mapping] | None = None,
+        tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS, control: StepControl | None = None,
+        sample_periods: Mapping[str, float] | None = None, progress: Callable[[float], None] | None = None,
+        observers: Iterable[Observer] = ()) -> Result:
     """Open ``coupling``, step it with ``algorithm`` from ``start_time`` to ``stop_time`` [s], record
     every output at every communication point, and close every slave (on every exit path).
 
-    The fixed-step algorithms step ``step_size`` [s]; ``adaptive`` starts with it and then follows
-    ``control`` (default ``StepControl()``), meeting every instant k * period of
-    ``sample_periods`` (component -> period [s]). ``start_values`` maps component to variable ->
-    value, set before initialization. ``progress(t)`` is called after each communication point
-    (after each ``CHUNK`` of them in C). With ``native``, Jacobi and Gauss-Seidel steps run in
-    C where ``cosim.master.native`` can run them, with the same calls and results.
-    Raises ValueError for an unknown algorithm, SystemValidationError before the first step (a
-    stop time off the step grid, a slave that cannot get/set its state with the iterative
-    algorithm, chained parameter links, bad step control settings) and SimulationError from
-    initialization on (a failed slave call, a non-finite output, no fixed point);
-    SimulationError.result holds what was recorded up to the failure.
+    ``algorithm`` is an ``Algorithm``, or a name built by ``make_algorithm`` with ``step_size``
+    [s] and the settings after it. ``start_values`` maps component to variable -> value, set
+    before initialization. ``progress(t)`` is called after each communication point; ``observers``
+    are told of the start and of every step as well. Raises ValueError for an unknown algorithm,
+    SystemValidationError before the first step (the algorithm's ``problems``, chained parameter
+    links) and SimulationError from initialization on (a failed slave call, a non-finite output, a
+    step the algorithm cannot make); SimulationError.result holds what was recorded up to the failure.
     """
+    if isinstance(algorithm, str):
+        algorithm = make_algorithm(algorithm, step_size, tolerance, max_iterations, control, sample_periods)
+    recording = Recording(coupling, algorithm)
+    watchers = [recording, *observers, *([Progress(progress)] if progress else [])]
     try:
-        step = step_function(algorithm)          # None for adaptive
-        order, slaves = coupling.order, coupling.slaves
-        control = control or StepControl()
-        fixed_step = algorithm != "adaptive" or not all(getattr(s, "can_vary_step", True) for s in slaves.values())
-        n_steps = step_count(start_time, stop_time, step_size) if fixed_step else 0
-        if algorithm == "adaptive" and control.problems():
-            raise SystemValidationError([f"adaptive step control: {p}" for p in control.problems()])
-        if not fixed_step and (stop_time - start_time) / control.max_step > MAX_STEPS:
-            raise SystemValidationError([f"{stop_time - start_time:.3g} s in steps of at most {control.max_step:g} s: "
-                                         f"more than {MAX_STEPS:.0e} steps; use a longer max step or a shorter run"])
-        if algorithm == "iterative":
-            no_state = [n for n in order if not slaves[n].can_get_set_state]
-            if no_state:
-                raise SystemValidationError([f"component {n!r} cannot get/set its FMU state, which the iterative "
-                                             f"algorithm needs for rollback" for n in no_state])
-        recording = _Recording(coupling, algorithm, step_size)
+        problems = algorithm.problems(coupling, start_time, stop_time)
+        if problems:
+            raise SystemValidationError(problems)
         try:
             coupling.open(start_time, stop_time, start_values or {})
         except FmuCallError as err:
             raise SimulationError(f"{err} during initialization", err.instance, None, start_time, None,
                                   err.log) from None
-        recording.record(start_time)
-        if algorithm == "adaptive":
-            return _run_adaptive(coupling, recording, start_time, stop_time, step_size, n_steps, control,
-                                 dict(sample_periods or {}), progress)
-        loop = native_loop(coupling) if native and algorithm in NATIVE_ALGORITHMS else None
-        if loop:
-            return _run_native(loop, recording, start_time, step_size, n_steps, progress)
-        for k in range(n_steps):
-            t = start_time + k * step_size
+        _stop_if_not_finite(coupling.first_non_finite(), start_time, recording)
+        algorithm.start(coupling, start_time, stop_time)
+        for watcher in watchers:
+            watcher.started(start_time, coupling)
+        t = start_time
+        while not algorithm.finished(t):
             try:
-                count = step(coupling, t, step_size, tolerance, max_iterations)
-            except FmuTerminated as err:       # a clean stop: the results up to t stand
-                return _ended(recording, err.instance)
+                step = algorithm.step(t)
+            except FmuTerminated as err:         # the FMU ended the simulation: the results up to t stand
+                ended = recording.result()
+                ended.ended_by = err.instance
+                ended.warnings += algorithm.warnings()
+                return ended
             except FmuCallError as err:
                 raise SimulationError(str(err), err.instance, None, t, recording.result(), err.log) from None
-            except NotConverged as err:
+            except StepFailure as err:
                 raise SimulationError(str(err), err.component, err.variable, t, recording.result()) from None
-            recording.iterations.append(count)
-            recording.record(start_time + (k + 1) * step_size)
-            if progress:
-                progress(recording.times[-1])
+            _stop_if_not_finite(step.non_finite or coupling.first_non_finite(), step.end, recording)
+            t = step.end
+            for watcher in watchers:
+                watcher.stepped(step, coupling)
     finally:
         coupling.close()
-    return recording.result()
-
-
-def _run_native(loop: NativeLoop, recording: _Recording, t0: float, h: float, n_steps: int,
-                progress: Callable[[float], None] | None) -> Result:
-    """The Jacobi or Gauss-Seidel time loop in C, ``CHUNK`` steps of h [s] a call; a failure
-    ends it as the Python loop's would, with what was recorded before."""
-    coupling, gauss_seidel = loop.coupling, recording.algorithm == "gauss-seidel"
-    done = 0
-    while done < n_steps:
-        rows, failure = loop.run(gauss_seidel, t0, h, done, min(CHUNK, n_steps - done))
-        recording.extend(t0 + np.arange(done + 1, done + 1 + len(rows)) * h, rows)
-        done += len(rows)
-        if failure is not None and failure.slave is None:
-            n, v = recording.names[failure.position]
-            raise SimulationError(f"output is {loop.latest[failure.position]}", n, v, t0 + (done + 1) * h,
-                                  recording.result())
-        if failure is not None:
-            name = coupling.order[failure.slave]
-            try:
-                coupling.slaves[name].fail(failure.function, failure.status)
-            except FmuTerminated as err:
-                return _ended(recording, err.instance)
-            except FmuCallError as err:
-                raise SimulationError(str(err), err.instance, None, t0 + done * h, recording.result(),
-                                      err.log) from None
-        if progress:
-            progress(recording.times[-1])
-    return recording.result()
-
-
-def landing(t: float, h: float, event: float, min_step: float) -> float:
-    """Where a step of h from t [s] ends: at ``event`` if it would end within ``min_step`` of it
-    or beyond it (no sliver of a step before an event), else at t + h."""
-    return event if t + h >= event - min_step else t + h
-
-
-def _ended(recording: _Recording, instance: str) -> Result:
-    """The result of a run that ``instance`` ended (fmi2Terminated) before the stop time."""
-    ended = recording.result()
-    ended.ended_by = instance
-    return ended
-
-
-def _run_adaptive(coupling: Coupling, recording: _Recording, t0: float, stop_time: float, first_step: float,
-                  n_fixed: int, control: StepControl, periods: dict[str, float],
-                  progress: Callable[[float], None] | None) -> Result:
-    """The adaptive algorithm's time loop (``cosim.master.adaptive``): steps of the error
-    estimate, each rejected one rolled back and retried; with ``n_fixed`` > 0 (a slave that cannot
-    vary its step) n_fixed steps of ``first_step`` [s], none rejected. Slaves that cannot get/set
-    their state get no rejections either: each step only sets the next one."""
-    slaves = coupling.slaves
-    periods = {n: p for n, p in periods.items() if p > 0}
-    adaptive = AdaptiveCoupling(coupling, control, set(periods))
-    adaptive.start(t0)
-    rollback = not n_fixed and all(s.can_get_set_state for s in slaves.values())
-    h = first_step if n_fixed else min(max(first_step, control.min_step), control.max_step)
-    t, rejected, forced, previous = t0, 0, 0, 1.0
-    while (len(recording.times) - 1 < n_fixed) if n_fixed else t < stop_time:
-        if n_fixed:
-            end = event = t0 + len(recording.times) * first_step
-        else:
-            event = sample_instants_after(t, periods, stop_time)
-            end = landing(t, h, event, control.min_step)
-        if len(recording.times) + rejected > MAX_STEPS:
-            raise SimulationError(f"more than {MAX_STEPS:.0e} steps", None, None, t, recording.result())
-        states = {n: slaves[n].get_state() for n in coupling.order} if rollback else {}
-        try:
-            error = adaptive.attempt(t, end - t)
-            proposal = control.next_step(end - t, error, previous, adaptive.order_in_use, grow=not rejected)
-            shorter = n_fixed == 0 and landing(t, proposal, event, control.min_step) < end
-            retry = error > 1.0 and rollback and shorter
-            if retry:
-                for n in coupling.order:
-                    slaves[n].set_state(states[n])
-                adaptive.reject()
-        except FmuTerminated as err:
-            return _ended(recording, err.instance)
-        except FmuCallError as err:
-            raise SimulationError(str(err), err.instance, None, t, recording.result(), err.log) from None
-        finally:
-            coupling.free_states(states)
-        if retry:
-            rejected += 1
-            h = proposal
-            continue
-        forced += error > 1.0
-        previous = error
-        adaptive.accept(end)
-        if not n_fixed:
-            h = max(proposal, h) if end - t < h else proposal   # landing on an event keeps the step
-        t = end
-        recording.rejections.append(rejected)
-        rejected = 0
-        recording.record(t)
-        if progress:
-            progress(t)
     result = recording.result()
-    if n_fixed:
-        fixed = [n for n, s in slaves.items() if not getattr(s, "can_vary_step", True)]
-        result.warnings.append(f"{', '.join(fixed)} cannot vary the communication step: the adaptive algorithm "
-                               f"stepped at a fixed {first_step:g} s, no step rejected")
-    elif not rollback:
-        no_state = [n for n, s in slaves.items() if not s.can_get_set_state]
-        result.warnings.append(f"{', '.join(no_state)} cannot get/set its state: the adaptive algorithm "
-                               "rejected no step (each error estimate only set the next step)")
-    if forced:
-        result.warnings.append(f"{forced} step(s) accepted with an error estimate above 1"
-                               + (f" at the smallest step {control.min_step:g} s" if rollback else ""))
+    result.warnings += algorithm.warnings()
     return result
+
+
+def _stop_if_not_finite(non_finite: tuple[str, str, float] | None, t: float, recording: Recording) -> None:
+    """SimulationError naming the output that is not finite at t [s] (the result ends before t)."""
+    if non_finite is not None:
+        component, variable, value = non_finite
+        raise SimulationError(f"output is {value}", component, variable, t, recording.result())
 
 
 def override_problem(system: System, descriptions: dict, key: str, value) -> str | None:
@@ -302,18 +153,17 @@ def override_problem(system: System, descriptions: dict, key: str, value) -> str
 def simulate(system: System, algorithm: str = "adaptive", stop_time: float | None = None,
              step_size: float | None = None, overrides: dict[str, float] | None = None,
              tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS,
-             control: StepControl | None = None, progress: Callable[[float], None] | None = None,
-             native: bool = True) -> Result:
+             control: StepControl | None = None, progress: Callable[[float], None] | None = None) -> Result:
     """Run ``system`` and return every FMU output at every communication point.
 
     ``stop_time`` and ``step_size`` [s] (the fixed step; adaptive: the first step) default to the
     system's. ``overrides`` maps "component.variable" to a value (parameters or unconnected
     inputs). ``control`` sets the adaptive algorithm; the sample periods it meets are the
-    parameters the system names (``System.sample_periods``). ``native``: as for ``run``. Raises
+    parameters the system names (``System.sample_periods``). Raises
     SystemValidationError before the run (listing every problem) and SimulationError during it;
     SimulationError.result holds what was recorded up to the failure.
     """
-    step_function(algorithm)                     # an unknown algorithm fails before any file is read
+    check_algorithm(algorithm)                   # an unknown algorithm fails before any file is read
     stop_time = system.stop_time if stop_time is None else stop_time
     step_size = system.step_size if step_size is None else step_size
     problems = []
@@ -346,9 +196,6 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
         problems += [f"adaptive step control: {p}" for p in (control or StepControl()).problems()]
     if problems:
         raise SystemValidationError(problems, str(system.path))
-    no_c_loop = unavailable_reason() if native and algorithm in NATIVE_ALGORITHMS else None
-    if no_c_loop:
-        warnings.append(f"the {algorithm} time loop ran in Python, not in C: {no_c_loop}")
     order = execution_order(system, descriptions)
     slaves = {}
     for name in order:
@@ -362,7 +209,7 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
     try:
         result = run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
                      system.start_time, stop_time, step_size, start_values, tolerance, max_iterations,
-                     control, periods, progress, native)
+                     control, periods, progress)
     except SystemValidationError as err:         # the run's own checks, named after the system file
         raise SystemValidationError(err.problems, str(system.path)) from None
     except SimulationError as err:

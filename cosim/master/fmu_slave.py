@@ -19,7 +19,6 @@ from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2Ca
 from fmpy.logging import addLoggerProxy
 
 from cosim.master.errors import FMI_STATUS, FmuCallError, FmuTerminated
-from cosim.master.native import CALLS as NATIVE_CALLS
 
 WARNING, DISCARD, FATAL = 1, 2, 4
 #: The FMI value kind of each variable type the coupling exchanges, its C type and conversion.
@@ -224,16 +223,6 @@ class FmuSlave:
             if status > WARNING:
                 fail("fmi2DoStep", status)
         return do_step
-
-    def native_functions(self) -> dict[str, int]:
-        """The C addresses of this instance ("component") and of its fmi2DoStep, fmi2GetReal and
-        fmi2SetReal, for ``cosim.master.native``, which reports a failed call through ``fail``."""
-        addresses = {name: ctypes.cast(self._raw(name), ctypes.c_void_p).value for name in NATIVE_CALLS}
-        return {"component": self._fmu.component, **addresses}
-
-    def all_real(self, names) -> bool:
-        """Whether every variable of ``names`` is a Real."""
-        return all(self.variables[n].type == "Real" for n in names)
 
     def terminated(self) -> bool:
         """fmi2GetBooleanStatus(fmi2Terminated): the FMU wants the simulation to end."""

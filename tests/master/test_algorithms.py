@@ -20,12 +20,11 @@ from cosim.master import (
     run,
 )
 from cosim.master.adaptive import StepControl
-from cosim.master.algorithms import STEPS
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
 from cosim.master.system import Component, System
 
-FIXED_STEP = tuple(STEPS)
+FIXED_STEP = ("jacobi", "gauss-seidel", "iterative")
 
 
 class Mock:
