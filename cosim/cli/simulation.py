@@ -27,8 +27,15 @@ def _system_path(args) -> str:
     return args.system or str(ensure_built(DEFAULT_BUILD_DIR))
 
 
+#: Advice added to a refused run, by the kind of problem (``cosim.master.checks.KINDS``).
+HINTS = {"override": "overrides are given as --set COMPONENT.VARIABLE=VALUE",
+         "experiment": "the command line gives them as --step H and --stop T [s]",
+         "stale": "rebuild with: tvc-cosim build"}
+
+
 def cmd_run(args) -> int:
     from cosim.master import SimulationError, SystemValidationError, read_system, simulate
+    from cosim.master.checks import Problem
     from cosim.paper.cosimulation import trajectory
     from cosim.tools.manifest import stale_system
 
@@ -40,7 +47,7 @@ def cmd_run(args) -> int:
         system = read_system(path)
         stale = stale_system(path, [c.source for c in system.components.values()])
         if stale:
-            raise SystemValidationError(stale + ["rebuild with: tvc-cosim build"], str(path))
+            raise SystemValidationError([Problem("stale", problem) for problem in stale], str(path))
         stop = system.stop_time if args.stop is None else args.stop
         bar = (ProgressBar(system.start_time, stop) if not args.quiet and sys.stderr.isatty()
                and stop is not None and math.isfinite(stop) else None)
@@ -51,11 +58,7 @@ def cmd_run(args) -> int:
             if bar is not None and bar.steps:
                 bar.close()
     except SystemValidationError as err:
-        hints = []
-        if any(problem.startswith("override") for problem in err.problems):
-            hints.append("overrides are given as --set COMPONENT.VARIABLE=VALUE")
-        if any(problem.startswith(("step size", "stop time")) for problem in err.problems):
-            hints.append("the command line gives them as --step H and --stop T [s]")
+        hints = [hint for kind, hint in HINTS.items() if kind in err.kinds]
         print("error: " + "; ".join([err.one_line(), *hints]), file=sys.stderr)
         return 2
     except SimulationError as err:

@@ -8,10 +8,12 @@ FMI_STATUS = ("ok", "warning", "discard", "error", "fatal", "pending")   # fmi2S
 
 
 class SystemValidationError(CosimError, ValueError):
-    """The system description is inconsistent; ``problems`` lists every problem found."""
+    """The system description is inconsistent; ``problems`` lists every problem found, as messages;
+    ``kinds`` the kind of each (``cosim.master.checks.KINDS``; "other" for a plain message)."""
 
-    def __init__(self, problems: list[str], source: str = ""):
-        self.problems, self.source = list(problems), source
+    def __init__(self, problems: list, source: str = ""):
+        self.problems, self.source = [str(p) for p in problems], source
+        self.kinds = [getattr(p, "kind", "other") for p in problems]
         super().__init__(f"{self._head()}:\n  - " + "\n  - ".join(self.problems))
 
     def _head(self) -> str:

@@ -25,7 +25,7 @@ from cosim.master.algorithms import (
     StepFailure,
     step_count,
 )
-from cosim.master.checks import bound_value, check_system, load_model_descriptions
+from cosim.master.checks import Problem, check_run, load_model_descriptions
 from cosim.master.coupling import Coupling
 from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
@@ -121,35 +121,6 @@ def _stop_if_not_finite(non_finite: tuple[str, str, float] | None, t: float, rec
         raise SimulationError(f"output is {value}", component, variable, t, recording.result())
 
 
-def override_problem(system: System, descriptions: dict, key: str, value) -> str | None:
-    """Why "component.variable" ``key`` cannot be overridden with ``value``, or None if it can:
-    only parameters (tunable or fixed) and inputs that no connection feeds can be set before a
-    run, with a value of their type (a whole float counts as an Integer)."""
-    component, _, variable = key.partition(".")
-    if component not in system.components:
-        return f"no component {component!r}"
-    if component not in descriptions:
-        return None                          # its FMU could not be read: reported on its own
-    v = next((v for v in descriptions[component].modelVariables if v.name == variable), None)
-    if v is None:
-        return f"component {component!r} has no variable {variable!r}"
-    if v.causality not in ("parameter", "input") or v.variability == "constant":
-        return f"{variable!r} is a {v.variability} {v.causality}; only parameters and unconnected inputs can be set"
-    feeding = [c for c in system.connections if (c.end_element, c.end_connector) == (component, variable)]
-    if feeding:
-        return f"{variable!r} is connected from {feeding[0].start_element}.{feeding[0].start_connector}"
-    linked = [c for c in system.parameter_links if (c.end_element, c.end_connector) == (component, variable)]
-    if linked:
-        return f"{variable!r} takes its value from the parameter link {linked[0]}"
-    numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
-    fits = {"Real": numeric and math.isfinite(value), "String": isinstance(value, str),
-            "Integer": numeric and float(value).is_integer(), "Enumeration": numeric and float(value).is_integer(),
-            "Boolean": isinstance(value, bool) or value in (0, 1)}.get(v.type, False)
-    if not fits:
-        return f"{variable!r} is a {v.type}, not {value!r}"
-    return None
-
-
 def simulate(system: System, algorithm: str = "adaptive", stop_time: float | None = None,
              step_size: float | None = None, overrides: dict[str, float] | None = None,
              tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS,
@@ -166,32 +137,16 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
     check_algorithm(algorithm)                   # an unknown algorithm fails before any file is read
     stop_time = system.stop_time if stop_time is None else stop_time
     step_size = system.step_size if step_size is None else step_size
-    problems = []
-    if stop_time is None or not math.isfinite(stop_time) or not stop_time > system.start_time:
-        problems.append(f"stop time {stop_time!r} s: give a finite stop time after the start time "
-                        f"{system.start_time:g} s (stop_time, or the system's ssd:DefaultExperiment stopTime)")
-    if step_size is None or not math.isfinite(step_size) or not step_size > 0:
-        problems.append(f"step size {step_size!r} s: give a finite communication step > 0 (step_size, or the "
-                        "system's ssd:DefaultExperiment annotation osp:FixedStepAlgorithm baseStepSize)")
-    descriptions, read_problems = load_model_descriptions(system)
-    problems += read_problems
-    start_values = {name: {p: bound_value(system, name, p, descriptions[name])[0] if name in descriptions else v
-                           for p, v in c.parameters.items()} for name, c in system.components.items()}
-    for key, value in (overrides or {}).items():
-        problem = override_problem(system, descriptions, key, value)
-        if problem:
-            problems.append(f"override {key!r}: {problem}")
-        else:
-            component, _, variable = key.partition(".")
-            start_values[component][variable] = value
+    descriptions, problems = load_model_descriptions(system)
     warnings: list[str] = []
-    problems += check_system(system, descriptions, settable=set(overrides or {}), warnings=warnings)
+    start_values, run_problems = check_run(system, descriptions, stop_time, step_size, overrides or {}, warnings)
+    problems += run_problems
     periods = sample_periods(system, descriptions, start_values, problems)
     if not problems and algorithm != "adaptive":
         try:
             step_count(system.start_time, stop_time, step_size)
         except SystemValidationError as err:
-            problems += err.problems
+            problems += [Problem("experiment", p) for p in err.problems]
     if algorithm == "adaptive":
         problems += [f"adaptive step control: {p}" for p in (control or StepControl()).problems()]
     if problems:

@@ -18,12 +18,15 @@ to their component), the default experiment (start and stop time [s], and libcos
 from __future__ import annotations
 
 import atexit
+import math
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+import zlib
 from pathlib import Path
 
+from cosim.master.checks import Problem
 from cosim.master.errors import SystemValidationError
 from cosim.master.system import (
     BASE_UNITS,
@@ -42,20 +45,57 @@ from cosim.master.system import (
     UnitDefinition,
 )
 
+#: The connector kinds of SSP 1.0.
+CONNECTOR_KINDS = ("input", "output", "inout", "parameter", "calculatedParameter")
+#: What our annotation may hold, and the attributes each element needs.
+TVC_ELEMENTS = {"Signal": ("role", "variable"), "ParameterLink": ("source", "target"),
+                "SamplePeriod": ("component", "parameter")}
+
 
 def _tag(element: ET.Element) -> str:
     return element.tag.split("}")[-1]
 
 
-def _units(node: ET.Element | None) -> dict[str, UnitDefinition]:
+def _malformed(where: str, message: str) -> SystemValidationError:
+    return SystemValidationError([Problem("ssd", f"{where}: {message}")])
+
+
+def _number(element: ET.Element, attribute: str, where: str, default: float | None = None, convert=float):
+    """The attribute as a finite number (``default`` if absent); SystemValidationError naming it otherwise."""
+    text = element.get(attribute)
+    if text is None:
+        return default
+    try:
+        value = convert(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise _malformed(where, f"{_tag(element)} {attribute}={text!r} is not a finite number")
+    return value
+
+
+def _units(node: ET.Element | None, where: str) -> dict[str, UnitDefinition]:
     """The ``ssc:Unit`` definitions under ``node`` (ssd:Units or ssv:Units)."""
     units = {}
     for unit in ([] if node is None else node.iterfind("ssc:Unit", NS)):
+        name = unit.get("name")
+        if not name:
+            raise _malformed(where, "an ssc:Unit has no name")
         base = unit.find("ssc:BaseUnit", NS)
-        attrs = {} if base is None else base.attrib
-        units[unit.get("name")] = UnitDefinition(tuple(int(attrs.get(b, 0)) for b in BASE_UNITS),
-                                                 float(attrs.get("factor", 1.0)), float(attrs.get("offset", 0.0)))
+        base = ET.Element("BaseUnit") if base is None else base
+        at = f"{where}: unit {name!r}"
+        units[name] = UnitDefinition(tuple(_number(base, b, at, 0, int) for b in BASE_UNITS),
+                                     _number(base, "factor", at, 1.0), _number(base, "offset", at, 0.0))
+        if units[name].factor == 0:
+            raise _malformed(at, "BaseUnit factor='0': a unit needs a factor other than 0")
     return units
+
+
+def _boolean(text: str) -> bool:
+    """An xs:boolean: true, false, 1 or 0."""
+    if text not in ("true", "false", "1", "0"):
+        raise ValueError(text)
+    return text in ("true", "1")
 
 
 def _parameter_set(node: ET.Element, where: str, units: dict | None = None) -> dict:
@@ -63,15 +103,23 @@ def _parameter_set(node: ET.Element, where: str, units: dict | None = None) -> d
     values = {}
     for parameter in node.iterfind("ssv:Parameters/ssv:Parameter", NS):
         name = parameter.get("name")
-        (typed,) = list(parameter) or [None]
-        if name is None or typed is None or typed.get("value") is None:
-            raise SystemValidationError([f"{where}: malformed ssv:Parameter {name!r}"])
+        given = [child for child in parameter if _tag(child) != "Annotations"]
+        if len(given) > 1:
+            raise _malformed(where, f"parameter {name!r} has {len(given)} values "
+                                    f"({', '.join(_tag(t) for t in given)}); give one")
+        if name is None or not given or given[0].get("value") is None:
+            raise _malformed(where, f"malformed ssv:Parameter {name!r}")
+        if name in values:
+            raise _malformed(where, f"parameter {name!r} is given twice in one parameter set")
+        (typed,) = given
         text, kind = typed.get("value"), _tag(typed)
+        if kind not in ("Real", "Integer", "String", "Boolean"):
+            raise _malformed(where, f"parameter {name!r}: ssv:{kind} values are not supported "
+                                    "(Real, Integer, Boolean and String are)")
         try:
-            values[name] = {"Real": float, "Integer": int, "String": str,
-                            "Boolean": lambda s: s.lower() in ("true", "1")}[kind](text)
-        except (KeyError, ValueError):
-            raise SystemValidationError([f"{where}: parameter {name!r}: bad {kind} value {text!r}"]) from None
+            values[name] = {"Real": float, "Integer": int, "String": str, "Boolean": _boolean}[kind](text)
+        except ValueError:
+            raise _malformed(where, f"parameter {name!r}: bad {kind} value {text!r}") from None
         if units is not None and typed.get("unit"):
             units[name] = typed.get("unit")
     return values
@@ -85,11 +133,13 @@ def _bindings(node: ET.Element, path: Path, where: str) -> tuple[dict, dict, dic
         if binding.get("source"):
             ssv = path.parent / binding.get("source")
             root = _parse_xml(ssv)
-            definitions.update(_units(root.find("ssv:Units", NS)))
+            if root.tag != f"{{{SSV}}}ParameterSet":
+                raise _malformed(str(ssv), f"root element is {root.tag}, not ssv:ParameterSet")
+            definitions.update(_units(root.find("ssv:Units", NS), str(ssv)))
             values.update(_parameter_set(root, f"{ssv}", value_units))
         else:
             for pset in binding.iterfind("ssd:ParameterValues/ssv:ParameterSet", NS):
-                definitions.update(_units(pset.find("ssv:Units", NS)))
+                definitions.update(_units(pset.find("ssv:Units", NS), where))
                 values.update(_parameter_set(pset, where, value_units))
     return values, value_units, definitions
 
@@ -98,34 +148,120 @@ def _parse_xml(path: Path) -> ET.Element:
     try:
         return ET.parse(path).getroot()
     except FileNotFoundError:
-        raise SystemValidationError([f"file not found: {path}"]) from None
+        raise SystemValidationError([Problem("ssd", f"file not found: {path}")]) from None
     except ET.ParseError as err:
-        raise SystemValidationError([f"malformed XML in {path}: {err}"]) from None
+        raise SystemValidationError([Problem("ssd", f"malformed XML in {path}: {err}")]) from None
+    except OSError as err:
+        raise SystemValidationError([Problem("ssd", f"cannot read {path}: {err.strerror or err}")]) from None
+
+
+def _connector(node: ET.Element, where: str) -> Connector:
+    """An ssd:Connector: name, kind, and the type and unit of its ssc: type element (default Real)."""
+    name, kind = node.get("name"), node.get("kind")
+    if not name or kind not in CONNECTOR_KINDS:
+        raise _malformed(where, f"connector {name!r} of kind {kind!r}: a connector needs a name and a kind "
+                                f"of {', '.join(CONNECTOR_KINDS)}")
+    typed = next((child for child in node if child.tag.startswith(f"{{{SSC}}}")), None)
+    if typed is not None and _tag(typed) not in ("Real", "Integer", "Boolean", "String"):
+        raise _malformed(where, f"connector {name!r}: ssc:{_tag(typed)} connectors are not supported "
+                                "(Real, Integer, Boolean and String are)")
+    return Connector(name, kind, _tag(typed) if typed is not None else "Real",
+                     typed.get("unit") if typed is not None else None)
+
+
+def _connection(node: ET.Element, where: str) -> Connection:
+    ends = [node.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector")]
+    if not all(ends):
+        raise _malformed(where, "an ssd:Connection needs startElement, startConnector, endElement and endConnector; "
+                                f"got {dict(node.attrib)}")
+    return Connection(*ends)
+
+
+def _experiment(root: ET.Element, system: System, where: str) -> None:
+    """Start and stop time [s] and the fixed step [s] of the ssd:DefaultExperiment, into ``system``."""
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    if experiment is None:
+        return
+    system.start_time = _number(experiment, "startTime", where, 0.0)
+    system.stop_time = _number(experiment, "stopTime", where)
+    fixed = experiment.find(".//osp:FixedStepAlgorithm", NS)
+    if fixed is not None:
+        if fixed.get("baseStepSize") is None:
+            raise _malformed(where, "osp:FixedStepAlgorithm has no baseStepSize [s]")
+        system.step_size = _number(fixed, "baseStepSize", where)
+
+
+def _annotations(root: ET.Element, system: System, where: str) -> None:
+    """Our annotation (signals, parameter links, sample periods) into ``system``. An element of our
+    namespace or an annotation of our type anywhere else, an unknown element, a missing attribute
+    or a name given twice is refused: it would be dropped silently."""
+    read = [node for annotation in root.iterfind(f"ssd:Annotations/ssc:Annotation[@type='{TVC_ANNOTATION}']", NS)
+            for node in annotation.iterfind("tvc:Annotations", NS)]
+    expected = (f"expected ssd:Annotations/ssc:Annotation type={TVC_ANNOTATION!r}/tvc:Annotations/"
+                f"tvc:{{{','.join(TVC_ELEMENTS)}}} under the root")
+    placed = {id(node) for node in read} | {id(child) for node in read for child in node}
+    for parent in root.iter():
+        for child in parent:
+            ours = child.tag.startswith(f"{{{TVC}}}") or child.get("type") == TVC_ANNOTATION
+            if ours and id(child) not in placed and not (_tag(child) == "Annotation" and
+                                                         any(id(node) in placed for node in child)):
+                raise _malformed(where, f"{_tag(parent)}/{_tag(child)} is not read by this master ({expected})")
+    for node in read:
+        for element in node:
+            kind = _tag(element)
+            if not element.tag.startswith(f"{{{TVC}}}") or kind not in TVC_ELEMENTS:
+                raise _malformed(where, f"tvc:Annotations holds {element.tag}, which this master does not read "
+                                        f"({expected})")
+            missing = [a for a in TVC_ELEMENTS[kind] if not element.get(a)]
+            if missing:
+                raise _malformed(where, f"tvc:{kind} {dict(element.attrib)} has no {', '.join(missing)}")
+            if kind == "Signal":
+                if element.get("role") in system.signals:
+                    raise _malformed(where, f"tvc:Signal role {element.get('role')!r} is given twice")
+                system.signals[element.get("role")] = element.get("variable")
+            elif kind == "SamplePeriod":
+                if element.get("component") in system.sample_periods:
+                    raise _malformed(where, f"tvc:SamplePeriod of {element.get('component')!r} is given twice")
+                system.sample_periods[element.get("component")] = element.get("parameter")
+            else:
+                ends = [element.get(k).split(".", 1) for k in ("source", "target")]
+                if not all(len(end) == 2 and all(end) for end in ends):
+                    raise _malformed(where, f"tvc:ParameterLink {dict(element.attrib)}: source and target are "
+                                            "component.variable")
+                system.parameter_links.append(Connection(*ends[0], *ends[1]))
 
 
 def read_ssd(path: str | Path) -> System:
-    """Parse an ``.ssd`` file; FMU sources and ``.ssv`` files are relative to its folder."""
+    """Parse an ``.ssd`` file; FMU sources and ``.ssv`` files are relative to its folder.
+
+    A malformed file, attribute or value raises SystemValidationError; names that do not resolve
+    (a component defined twice, a system binding of no component) go to ``System.problems``."""
     path = Path(path)
     root = _parse_xml(path)
     if root.tag != f"{{{SSD}}}SystemStructureDescription":
-        raise SystemValidationError([f"{path}: root element is {root.tag}, not ssd:SystemStructureDescription"])
+        raise _malformed(str(path), f"root element is {root.tag}, not ssd:SystemStructureDescription")
     system_node = root.find("ssd:System", NS)
     if system_node is None:
-        raise SystemValidationError([f"{path}: no ssd:System"])
+        raise _malformed(str(path), "no ssd:System")
+    if system_node.find("ssd:Elements/ssd:System", NS) is not None:
+        raise _malformed(str(path), "nested ssd:System elements are not supported: give one flat system")
     components, problems = {}, []
-    units = _units(root.find("ssd:Units", NS))
+    units = _units(root.find("ssd:Units", NS), str(path))
     for node in system_node.iterfind("ssd:Elements/ssd:Component", NS):
         name, source = node.get("name"), node.get("source")
+        if not name or not source:
+            raise _malformed(str(path), f"ssd:Component {dict(node.attrib)} needs a name and a source (the FMU)")
         if name in components:
-            problems.append(f"component {name!r} is defined twice")
+            problems.append(Problem("ssd", f"component {name!r} is defined twice"))
             continue
-        component = Component(name, path.parent / (source or ""))
+        where = f"{path}: component {name!r}"
+        component = Component(name, path.parent / source)
         for c in node.iterfind("ssd:Connectors/ssd:Connector", NS):
-            typed = next(iter(c), None)
-            component.connectors[c.get("name")] = Connector(
-                c.get("name"), c.get("kind"), _tag(typed) if typed is not None else "Real",
-                typed.get("unit") if typed is not None else None)
-        component.parameters, component.parameter_units, defined = _bindings(node, path, f"{path}: component {name!r}")
+            connector = _connector(c, where)
+            if connector.name in component.connectors:
+                raise _malformed(where, f"connector {connector.name!r} is defined twice")
+            component.connectors[connector.name] = connector
+        component.parameters, component.parameter_units, defined = _bindings(node, path, where)
         units.update(defined)
         components[name] = component
     # system-level bindings name "component.parameter"; a component's own binding takes precedence
@@ -134,32 +270,16 @@ def read_ssd(path: str | Path) -> System:
     for key, value in values.items():
         element, _, parameter = key.partition(".")
         if element not in components or not parameter:
-            problems.append(f"system parameter binding {key!r}: no component {element!r}")
+            problems.append(Problem("unknown-component", f"system parameter binding {key!r}: no component "
+                                                         f"{element!r}"))
         elif parameter not in components[element].parameters:
             components[element].parameters[parameter] = value
             if key in value_units:
                 components[element].parameter_units[parameter] = value_units[key]
-    connections = [Connection(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
-                              c.get("endConnector"))
-                   for c in system_node.iterfind("ssd:Connections/ssd:Connection", NS)]
+    connections = [_connection(c, str(path)) for c in system_node.iterfind("ssd:Connections/ssd:Connection", NS)]
     system = System(root.get("name", path.stem), path, components, connections, units=units, problems=problems)
-    experiment = root.find("ssd:DefaultExperiment", NS)
-    if experiment is not None:
-        system.start_time = float(experiment.get("startTime", 0.0))
-        stop = experiment.get("stopTime")
-        system.stop_time = float(stop) if stop is not None else None
-        fixed = experiment.find(".//osp:FixedStepAlgorithm", NS)
-        if fixed is not None:
-            system.step_size = float(fixed.get("baseStepSize"))
-    annotation = f"ssd:Annotations/ssc:Annotation[@type='{TVC_ANNOTATION}']"
-    for signal in root.iterfind(f"{annotation}/tvc:Annotations/tvc:Signal", NS):
-        system.signals[signal.get("role")] = signal.get("variable")
-    for sampled in root.iterfind(f"{annotation}/tvc:Annotations/tvc:SamplePeriod", NS):
-        system.sample_periods[sampled.get("component")] = sampled.get("parameter")
-    for link in root.iterfind(f"{annotation}/tvc:Annotations/tvc:ParameterLink", NS):
-        (start, start_var), (end, end_var) = (link.get(k, "").split(".", 1) if "." in link.get(k, "") else
-                                              (link.get(k, ""), "") for k in ("source", "target"))
-        system.parameter_links.append(Connection(start, start_var, end, end_var))
+    _experiment(root, system, f"{path}: ssd:DefaultExperiment")
+    _annotations(root, system, str(path))
     return system
 
 
@@ -167,7 +287,9 @@ def read_system(path: str | Path, extract_dir: str | Path | None = None) -> Syst
     """Read an ``.ssp`` archive (extracted to ``extract_dir`` or a temporary folder) or an ``.ssd``."""
     path = Path(path)
     if not path.exists():
-        raise SystemValidationError([f"system file not found: {path}"])
+        raise SystemValidationError([Problem("ssd", f"system file not found: {path}")])
+    if path.is_dir():
+        raise SystemValidationError([Problem("ssd", f"{path} is a folder, not an .ssp archive or .ssd file")])
     if path.suffix.lower() != ".ssp":
         return read_ssd(path)
     if extract_dir:
@@ -179,11 +301,18 @@ def read_system(path: str | Path, extract_dir: str | Path | None = None) -> Syst
         with zipfile.ZipFile(path) as archive:
             archive.extractall(target)
     except zipfile.BadZipFile:
-        raise SystemValidationError([f"{path} is not an SSP (zip) archive"]) from None
+        raise SystemValidationError([Problem("ssd", f"{path} is not an SSP (zip) archive")]) from None
+    except (zlib.error, EOFError, OSError) as err:
+        raise SystemValidationError([Problem("ssd", f"{path}: damaged SSP archive, cannot extract it to {target}: "
+                                                    f"{err}")]) from None
     ssd = target / "SystemStructure.ssd"
-    if not ssd.exists():
-        raise SystemValidationError([f"{path} has no SystemStructure.ssd"])
-    system = read_ssd(ssd)
+    if not ssd.is_file():
+        raise SystemValidationError([Problem("ssd", f"{path} has no SystemStructure.ssd")])
+    try:
+        system = read_ssd(ssd)
+    except SystemValidationError as err:       # named after the archive, not the extraction
+        raise SystemValidationError([Problem(kind, message.replace(str(target), str(path))) for kind, message
+                                     in zip(err.kinds, err.problems)]) from None
     system.path = path          # messages name the archive, not the extraction
     return system
 

@@ -7,9 +7,14 @@ import pytest
 from fmpy.model_description import BaseUnit, CoSimulation, ModelDescription, ScalarVariable, SimpleType, Unit
 
 from cosim.master import SystemValidationError, read_system, simulate, write_ssd, write_ssp
-from cosim.master.checks import bound_value, check_system, load_model_descriptions
+from cosim.master.checks import Problem, bound_value, check_system, load_model_descriptions
 from cosim.master.ssp import read_ssd
 from cosim.master.system import Component, Connection, Connector, System
+
+
+def messages(problems) -> list[str]:
+    """The messages of ``Problem`` records."""
+    return [problem.message for problem in problems]
 
 
 def full_system(folder: Path) -> System:
@@ -175,7 +180,7 @@ def test_check_system_passes_a_consistent_system_and_lists_every_problem(tmp_pat
     system.parameter_links.append(Connection("craft", "beta", "motor", "J_rotor"))
     system.signals["ghost"] = "craft.nope"
     problems = check_system(system, descriptions, settable={"craft.M_ox"})
-    assert problems == [
+    assert messages(problems) == [
         "component 'craft': connector 'beta' has kind 'input' but the FMU declares causality 'output'",
         "component 'craft': connector 'beta' has unit 'deg', the FMU 'rad'",
         "connection motor.beta -> craft.tau: causality input -> input, expected output -> input",
@@ -193,8 +198,9 @@ def test_unreadable_fmus_and_misnamed_overrides_are_listed_before_the_run(tmp_pa
                     stop_time=1.0, step_size=0.1)
     descriptions, problems = load_model_descriptions(system)
     assert descriptions == {}
-    assert problems[0] == f"component 'gone': FMU not found: {tmp_path / 'gone.fmu'}"
-    assert problems[1].startswith(f"component 'junk': cannot read {tmp_path / 'junk.fmu'}: ")
+    assert [p.kind for p in problems] == ["fmu", "fmu"]
+    assert problems[0].message == f"component 'gone': FMU not found: {tmp_path / 'gone.fmu'}"
+    assert problems[1].message.startswith(f"component 'junk': cannot read {tmp_path / 'junk.fmu'}: ")
 
     _, descriptions = checked_pair(tmp_path)
     monkeypatch.setattr("cosim.master.execution.load_model_descriptions", lambda system: (descriptions, []))
@@ -228,10 +234,10 @@ def torque_pair(start_unit, end_unit, **definitions):
 def test_units_are_compared_by_definition_not_by_name():
     assert check_system(*torque_pair("Nm", "N.m", **{"Nm": NM, "N.m": NM})) == []
     scaled = check_system(*torque_pair("mN.m", "N.m", **{"mN.m": {**NM, "factor": 1e-3}, "N.m": NM}))
-    assert scaled == ["connection a.y -> b.u: units 'mN.m' -> 'N.m' are one dimension with factor 0.001; "
+    assert messages(scaled) == ["connection a.y -> b.u: units 'mN.m' -> 'N.m' are one dimension with factor 0.001; "
                       "this master does not scale connections: give both ends one unit"]
     other = check_system(*torque_pair("N.m", "A", **{"N.m": NM, "A": {"A": 1}}))
-    assert other == ["connection a.y -> b.u: unit mismatch 'N.m' -> 'A' (different dimensions)"]
+    assert messages(other) == ["connection a.y -> b.u: unit mismatch 'N.m' -> 'A' (different dimensions)"]
     warnings = []
     assert check_system(*torque_pair(None, "N.m", **{"N.m": NM}), warnings=warnings) == []
     assert warnings == ["connection a.y -> b.u: start has no unit; taken as 'N.m'"]
@@ -241,7 +247,7 @@ def test_bound_types_must_match_the_fmu_variable(tmp_path):
     system, descriptions = checked_pair(tmp_path)
     system.components["craft"].parameters.update({"J_drive": True, "off": 1.0})
     system.components["motor"].parameters.update({"poles": 2.5, "label": 3})
-    assert check_system(system, descriptions, settable={"craft.M_ox"}) == [
+    assert messages(check_system(system, descriptions, settable={"craft.M_ox"})) == [
         "component 'motor': parameter 'poles' is bound to the float 2.5, but the FMU variable is Integer",
         "component 'motor': parameter 'label' is bound to the int 3, but the FMU variable is String",
         "component 'craft': parameter 'J_drive' is bound to the bool True, but the FMU variable is Real",
@@ -285,7 +291,7 @@ def test_value_units_system_bindings_and_duplicate_names(tmp_path):
     motor = system.components["motor"]
     assert motor.parameters == {"L": 90.0, "R": 0.5, "k": 0.02}        # the component's own R wins
     assert motor.parameter_units == {"L": "uH"}
-    assert system.problems == ["component 'motor' is defined twice",
+    assert messages(system.problems) == ["component 'motor' is defined twice",
                                "system parameter binding 'ghost.x': no component 'ghost'"]
     md = with_units(description(variable("L", "parameter", "H"), variable("R", "parameter", "Ohm"),
                                 variable("k", "parameter", "1")),
@@ -293,5 +299,6 @@ def test_value_units_system_bindings_and_duplicate_names(tmp_path):
     assert bound_value(system, "motor", "L", md) == (pytest.approx(9e-5), None)
     assert bound_value(system, "motor", "R", md) == (0.5, None)
     motor.parameter_units["R"] = "uH"
-    assert bound_value(system, "motor", "R", md)[1] == ("component 'motor': parameter 'R' = 0.5 uH: the FMU variable "
-                                                        "is in 'Ohm', of another dimension")
+    assert bound_value(system, "motor", "R", md)[1] == Problem(
+        "unit-mismatch", "component 'motor': parameter 'R' = 0.5 uH: the FMU variable is in 'Ohm', of another "
+        "dimension")
