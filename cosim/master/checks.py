@@ -365,3 +365,14 @@ def check_run(system: System, descriptions: Mapping, stop_time: float | None, st
             start_values[component][variable] = value
     problems += check_system(system, descriptions, set(overrides), warnings, binding_problems)
     return start_values, problems
+
+
+def replaced_by_links(start_values: Mapping[str, Mapping], linked: Mapping[tuple[str, str], float]) -> list[str]:
+    """Warnings for the bound values a parameter link replaced with another value at initialization
+    (``linked``: (component, parameter) -> the value copied). A bound link target is legal: masters
+    that do not read our annotation use it; it differs when the link's source parameters change."""
+    return [f"{component}.{parameter} is bound to {start_values[component][parameter]!r}, but its parameter link "
+            f"set it to {value!r} at initialization (the link's value was used)"
+            for (component, parameter), value in linked.items()
+            if parameter in start_values.get(component, {})
+            and not math.isclose(start_values[component][parameter], value, rel_tol=1e-12, abs_tol=0.0)]

@@ -42,6 +42,7 @@ class Coupling:
         self.latest = {}
         self.current_inputs = {}
         self.increments = {}
+        self.linked = {}        # (component, parameter) -> the value a parameter link copied into it
 
     def open(self, start_time: float, stop_time: float | None, start_values: Mapping[str, Mapping]) -> None:
         """Instantiate and initialize every slave, copy the linked parameters, and propagate the
@@ -64,6 +65,7 @@ class Coupling:
         for link in self.parameter_links:
             (value,) = self.slaves[link.start_element].get_real([link.start_connector])
             self.slaves[link.end_element].set_start_values({link.end_connector: value})
+            self.linked[(link.end_element, link.end_connector)] = value
         for name in self.order:
             if name in targets:
                 self.slaves[name].exit_initialization()

@@ -25,7 +25,7 @@ from cosim.master.algorithms import (
     StepFailure,
     step_count,
 )
-from cosim.master.checks import Problem, check_run, load_model_descriptions
+from cosim.master.checks import Problem, check_run, load_model_descriptions, replaced_by_links
 from cosim.master.coupling import Coupling
 from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, SystemValidationError
 from cosim.master.fmu_slave import FmuSlave
@@ -161,17 +161,17 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
                 slave.close()
             raise SystemValidationError([f"component {name!r}: cannot load {system.components[name].source}: "
                                          f"{err}"], str(system.path)) from None
+    coupling = Coupling(slaves, system.connections, order, system.parameter_links)
     try:
-        result = run(Coupling(slaves, system.connections, order, system.parameter_links), algorithm,
-                     system.start_time, stop_time, step_size, start_values, tolerance, max_iterations,
-                     control, periods, progress)
+        result = run(coupling, algorithm, system.start_time, stop_time, step_size, start_values, tolerance,
+                     max_iterations, control, periods, progress)
     except SystemValidationError as err:         # the run's own checks, named after the system file
         raise SystemValidationError(err.problems, str(system.path)) from None
     except SimulationError as err:
         if err.result is not None:
             err.result.warnings = warnings + err.result.warnings
         raise
-    result.warnings = warnings + result.warnings
+    result.warnings = warnings + replaced_by_links(start_values, coupling.linked) + result.warnings
     return result
 
 
