@@ -37,7 +37,9 @@ def parse_numbers(text: str, option: str, example: str) -> list[float]:
         numbers = [float(item) for item in text.split(",") if item.strip()]
     except ValueError:
         raise UsageError(f"{option} expects comma-separated numbers, e.g. {example}; got {text!r}") from None
-    if not numbers or not all(math.isfinite(x) and x > 0 for x in numbers):
+    if not numbers:
+        raise UsageError(f"{option}: empty list; give comma-separated numbers, e.g. {example}")
+    if not all(math.isfinite(x) and x > 0 for x in numbers):
         raise UsageError(f"{option}: every value must be a finite number > 0; got {text!r}")
     return numbers
 
@@ -55,47 +57,51 @@ def json_safe(value):
 
 
 def check_writable(path: str | None, option: str, folder: bool = False) -> None:
-    """Refuse, before any work, an output ``path`` (a file, or a ``folder``) that cannot be written."""
+    """Refuse, before any work, an output ``path`` (a file, or a ``folder``) that cannot be written: a
+    file's folder must exist; a folder is created with its parents."""
     if path is None:
         return
     target = Path(path)
     if target.exists() and target.is_dir() != folder:
         kinds = ("a file", "a folder") if folder else ("a folder", "a file")
         raise UsageError(f"{option} {path}: is {kinds[0]}, not {kinds[1]}")
+    if not folder and not target.absolute().parent.exists():
+        raise UsageError(f"{option} {path}: the folder {target.absolute().parent} does not exist; create it first")
     existing = target if target.exists() else next((p for p in target.absolute().parents if p.exists()), None)
     if existing is None or not os.access(existing, os.W_OK) or (existing != target and not existing.is_dir()):
         raise UsageError(f"{option} {path}: cannot write there ({existing} is not a writable folder)")
 
 
-class ProgressBar:
-    """A one-line progress bar on stderr: simulated time of the stop time [s] and communication
-    steps per second of wall time, redrawn at most ten times a second. Call it with the simulated
-    time after each step; ``close()`` ends the line."""
+class RunProgress:
+    """A tqdm bar on stderr of the simulated time [s] up to the stop time, with the communication
+    steps taken and their rate, redrawn at most ten times a second. Call it with the simulated time
+    after each step; ``close()`` ends it (and erases it if no step was taken)."""
 
-    WIDTH = 30
+    FORMAT = "{l_bar}{bar:30}| t = {n:.3f} of {total:g} s{postfix} [{elapsed}<{remaining}]"
+    INTERVAL = 0.1      # [s] of wall time between redraws
 
     def __init__(self, start_time: float, stop_time: float, stream=None):
-        self.start_time, self.stop_time = start_time, stop_time
-        self.stream = stream or sys.stderr
-        self.steps, self.began, self.drawn, self.t = 0, time.perf_counter(), 0.0, start_time
+        from tqdm import tqdm
+
+        self.start_time, self.steps = start_time, 0
+        self.began = self.drawn = time.perf_counter()
+        self.bar = tqdm(total=stop_time - start_time, file=stream or sys.stderr, bar_format=self.FORMAT,
+                        mininterval=self.INTERVAL, dynamic_ncols=True)
 
     def __call__(self, t: float) -> None:
-        self.steps, self.t = self.steps + 1, t
+        self.steps += 1
+        self.bar.n = t - self.start_time            # the simulated time, not a count of updates
         now = time.perf_counter()
-        if now - self.drawn >= 0.1:
+        if now - self.drawn >= self.INTERVAL:
             self.drawn = now
-            self._draw(t, now)
+            self._draw(now)
 
-    def _draw(self, t: float, now: float) -> None:
-        span = self.stop_time - self.start_time
-        done = min(max((t - self.start_time) / span, 0.0), 1.0) if span > 0 else 1.0
-        filled = round(done * self.WIDTH)
-        rate = self.steps / max(now - self.began, 1e-9)
-        self.stream.write(f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] t = {t:.3f} of {self.stop_time:g} s, "
-                          f"{self.steps} steps, {rate:.0f} steps/s ")
-        self.stream.flush()
+    def _draw(self, now: float) -> None:
+        self.bar.set_postfix_str(f"{self.steps} steps, {self.steps / max(now - self.began, 1e-9):.0f} steps/s")
 
     def close(self) -> None:
-        self._draw(self.t, time.perf_counter())
-        self.stream.write("\n")
-        self.stream.flush()
+        if self.steps:
+            self._draw(time.perf_counter())
+        else:
+            self.bar.leave = False
+        self.bar.close()

@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from cosim.cli.common import DEFAULT_BUILD_DIR, ProgressBar, UsageError, check_writable, parse_numbers, parse_sets
+from cosim.cli.common import DEFAULT_BUILD_DIR, RunProgress, UsageError, check_writable, parse_numbers, parse_sets
 from cosim.master import ALGORITHMS
 from cosim.paper.tables import format_summary, format_tables
 
@@ -49,13 +49,13 @@ def cmd_run(args) -> int:
         if stale:
             raise SystemValidationError([Problem("stale", problem) for problem in stale], str(path))
         stop = system.stop_time if args.stop is None else args.stop
-        bar = (ProgressBar(system.start_time, stop) if not args.quiet and sys.stderr.isatty()
+        bar = (RunProgress(system.start_time, stop) if not args.quiet and sys.stderr.isatty()
                and stop is not None and math.isfinite(stop) else None)
         try:
             result = simulate(system, args.algorithm, stop_time=args.stop, step_size=args.step,
                               overrides=overrides, control=step_control(args), progress=bar)
         finally:
-            if bar is not None and bar.steps:
+            if bar is not None:
                 bar.close()
     except SystemValidationError as err:
         hints = [hint for kind, hint in HINTS.items() if kind in err.kinds]
@@ -132,29 +132,49 @@ def parse_algorithms(text: str) -> list[str]:
     chosen = [item.strip() for item in text.split(",") if item.strip()]
     unknown = [a for a in chosen if a not in ALGORITHMS]
     if unknown or not chosen:
-        raise UsageError(f"--algorithms: unknown {', '.join(map(repr, unknown)) or 'empty list'}; "
+        raise UsageError(f"--algorithms: {'unknown ' + ', '.join(map(repr, unknown)) if unknown else 'empty list'}; "
                          f"choose from {', '.join(ALGORITHMS)}")
     return chosen
 
 
+def distinct(values: list, option: str) -> list:
+    """``values`` if none is given twice; UsageError naming ``option`` otherwise."""
+    twice = sorted({str(v) for v in values if values.count(v) > 1})
+    if twice:
+        raise UsageError(f"{option}: {', '.join(twice)} given twice; give each once")
+    return values
+
+
 def cmd_validate(args) -> int:
+    from cosim.master import read_system
     from cosim.paper.validate import (
         DEFAULT_RTOLS,
         DEFAULT_STEPS,
         DEFAULT_STOP,
+        MEMORY_LIMIT,
         accuracy,
         format_accuracy,
+        memory_estimate,
         plot_accuracy,
     )
 
-    steps = parse_numbers(args.steps, "--steps", "0.01,0.005") if args.steps else DEFAULT_STEPS
-    rtols = parse_numbers(args.rtols, "--rtols", "1e-2,1e-3") if args.rtols else DEFAULT_RTOLS
-    algorithms = parse_algorithms(args.algorithms) if args.algorithms else ALGORITHMS
+    steps = distinct(parse_numbers(args.steps, "--steps", "0.01,0.005"), "--steps") if args.steps is not None \
+        else DEFAULT_STEPS
+    rtols = distinct(parse_numbers(args.rtols, "--rtols", "1e-2,1e-3"), "--rtols") if args.rtols is not None \
+        else DEFAULT_RTOLS
+    algorithms = distinct(parse_algorithms(args.algorithms), "--algorithms") if args.algorithms is not None \
+        else ALGORITHMS
     stop = DEFAULT_STOP if args.stop is None else args.stop
     if not (math.isfinite(stop) and stop > 0):
         raise UsageError(f"--stop {args.stop}: give a finite stop time > 0 s")
     check_writable(args.plot, "--plot")
-    report = accuracy(_system_path(args), algorithms, steps, rtols, stop)
+    path = _system_path(args)
+    needed = memory_estimate(read_system(path), algorithms, steps, rtols, stop)
+    if needed > MEMORY_LIMIT:
+        raise UsageError(f"--stop {stop:g}: the largest run would record about {needed / 1024 ** 3:.3g} GiB "
+                         f"(points x outputs x 8 bytes), more than the limit of {MEMORY_LIMIT / 1024 ** 3:g} GiB; "
+                         "give a shorter --stop or longer --steps")
+    report = accuracy(path, algorithms, steps, rtols, stop)
     if args.plot:
         report["plot"] = str(plot_accuracy(report, args.plot))
     if args.json:

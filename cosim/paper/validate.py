@@ -20,6 +20,9 @@ COMPARED = {"phi": "deg", "theta": "deg", "beta": "deg", "delta_FT": "deg", "V":
 DEFAULT_STEPS = (10e-3, 5e-3, 2e-3, 1e-3)            # [s] for the fixed-step algorithms
 DEFAULT_RTOLS = (1e-2, 3e-3, 1e-3, 3e-4)            # for the adaptive algorithm
 DEFAULT_STOP = 10.0     # [s] every Table 2/3 peak falls in the first 2 s of the burn
+REFERENCE_GRID = 1e-3   # [s] the reference's grid for the Table 2/3 figures
+#: Most memory the largest run of ``accuracy`` may record [bytes] (``memory_estimate``).
+MEMORY_LIMIT = 2 * 1024 ** 3
 
 
 def _tables(tr) -> dict[str, float]:
@@ -32,6 +35,17 @@ def _fmu_steps(result, components: int) -> int:
         return int(result.iterations.sum()) * components
     tried = len(result.t) - 1 + (int(result.rejections.sum()) if result.rejections is not None else 0)
     return tried * components
+
+
+def memory_estimate(system, algorithms, steps, rtols, stop_time: float) -> int:
+    """Bytes the largest run of ``accuracy`` records: points x outputs x 8, with the points of a
+    fixed-step run stop / h + 1, of the adaptive one at least stop / StepControl().max_step + 1
+    and of the reference stop / REFERENCE_GRID + 1; the outputs are the system's output connectors."""
+    outputs = sum(c.kind == "output" for component in system.components.values() for c in component.connectors.values())
+    settings = [stop_time / (StepControl().max_step if a == "adaptive" else h)
+                for a in algorithms for h in (rtols[:1] if a == "adaptive" else steps)]
+    points = max([stop_time / REFERENCE_GRID, *settings]) + 1
+    return int(points * max(outputs, 1) * 8)
 
 
 def accuracy(system_path: str | Path, algorithms=ALGORITHMS, steps=DEFAULT_STEPS, rtols=DEFAULT_RTOLS,
@@ -48,7 +62,7 @@ def accuracy(system_path: str | Path, algorithms=ALGORITHMS, steps=DEFAULT_STEPS
     system = read_system(system_path)
     scenario = replace(paper_scenario(), T_b=stop_time)
     reference_tables = _tables(simulate_reference(scenario, t_eval=np.linspace(0, stop_time,
-                                                                               round(stop_time * 1e3) + 1)))
+                                                                               round(stop_time / REFERENCE_GRID) + 1)))
     runs = []
     for algorithm in algorithms:
         for setting in (rtols if algorithm == "adaptive" else steps):
