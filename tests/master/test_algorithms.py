@@ -20,6 +20,7 @@ from cosim.master import (
     run,
 )
 from cosim.master.adaptive import StepControl
+from cosim.master.algorithms import GaussSeidel, Step
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
 from cosim.master.system import Component, System
@@ -435,6 +436,56 @@ def test_a_slave_failing_to_close_does_not_keep_the_others_open():
     a.close = close
     result = run(couple([a, b], []), "jacobi", 0.0, 1.0, 0.5)
     assert b.closed and len(result.t) == 3
+
+
+@pytest.mark.parametrize("algorithm", ["iterative", "adaptive"])
+def test_a_non_finite_output_is_blamed_on_the_slave_that_made_it_not_on_one_it_reached(algorithm):
+    """g (first in the order, as with an undeclared feed-through) passes u straight through; s
+    turns NaN at 0.45 s. After the feed-through pass g's output is NaN too, and it comes first:
+    the loop must name s, whose output was NaN right after the step."""
+    calls = []
+    gain = Mock("g", calls, output=lambda m: [2.0 * m.values["u"]], values={"u": 0.0})
+    nan_source = source("s", calls, lambda t: math.nan if t > 0.45 else t)
+    with pytest.raises(SimulationError) as err:
+        run(couple([gain, nan_source], [("s", "y", "g", "u")]), algorithm, 0.0, 1.0, 0.1)
+    assert (err.value.component, err.value.variable) == ("s", "y") and "output is nan" in str(err.value)
+    assert 0.45 < err.value.time <= 0.5 + 1e-12 and np.all(np.isfinite(err.value.result["g.y"]))
+
+
+class HalvingSteps(GaussSeidel):
+    """A made-up algorithm: Gauss-Seidel coupling, four steps, each half as long as the one before."""
+
+    name = "halving"
+
+    def problems(self, coupling, start_time, stop_time):
+        return []
+
+    def finished(self, t):
+        return self.k >= 4
+
+    def step(self, t):
+        h = self.step_size / 2 ** self.k
+        self.couple(t, h)
+        self.k += 1
+        return Step(t + h)
+
+
+def test_an_algorithm_is_one_class_run_by_the_same_loop_with_its_observers():
+    calls, seen = [], []
+
+    class Watch:
+        def started(self, t, coupling):
+            seen.append(("started", t))
+
+        def stepped(self, step, coupling):
+            seen.append(("stepped", step.end, coupling.latest["k"][0]))
+    coupling = smooth_pair(calls)
+    result = run(coupling, HalvingSteps(0.4), 0.0, 1.0, observers=[Watch()])
+    assert result.algorithm == "halving" and result.t == pytest.approx([0.0, 0.4, 0.6, 0.7, 0.75])
+    assert seen[0] == ("started", 0.0) and [s[1] for s in seen[1:]] == result.t[1:].tolist()
+    assert [s[2] for s in seen[1:]] == result["k.y"][1:].tolist()
+    assert [c[3] for c in step_calls(calls) if c[:2] == ("s", "do_step")] == pytest.approx([0.4, 0.2, 0.1, 0.05])
+    assert all(slave.closed for slave in coupling.slaves.values())
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf])

@@ -6,8 +6,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 
-from cosim.master import AlgebraicLoopError, SimulationError, SystemValidationError, read_system, simulate, write_ssd
+from cosim.master import (
+    AlgebraicLoopError,
+    Coupling,
+    SimulationError,
+    SystemValidationError,
+    read_system,
+    run,
+    simulate,
+    write_ssd,
+)
+from cosim.master.fmu_slave import FmuSlave
 from cosim.master.system import Component, Connection, Connector, System
 from cosim.tools.isolated import run_isolated
 
@@ -215,15 +226,60 @@ def test_a_fatal_step_under_rollback_is_named_not_the_freed_state(paper_build, a
     assert e.result.t[-1] <= 0.305 and len(e.result.t) > 2
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "iterative"])
-def test_an_fmu_ending_the_simulation_is_a_clean_stop(paper_build, algorithm, monkeypatch, tmp_path):
-    """A discarded step after which the FMU reports fmi2Terminated (what pythonfmu does when
-    do_step returns False) ends the run with the results up to that step."""
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "iterative", "adaptive"])
+def test_a_discarded_step_is_a_failure_with_the_fmus_reason(paper_build, algorithm, monkeypatch, tmp_path):
+    """PythonFMU answers fmi2Terminated = true after every discarded step: from such an FMU a
+    discard is a failure, not the FMU ending the run; its logged reason is shown."""
     monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
-    result = simulate(faulty_system(paper_build, t_discard=0.305), algorithm, overrides={"faulty.u": 1.0})
+    with pytest.raises(SimulationError) as err:
+        simulate(faulty_system(paper_build, t_discard=0.305), algorithm, overrides={"faulty.u": 1.0})
+    e = err.value
+    assert e.component == "faulty" and "fmi2DoStep returned discard" in str(e)
+    assert any("deliberate discard" in line for line in e.fmu_log) and "deliberate discard" in str(e)
+    assert e.time == e.result.t[-1] and 0.2 < e.time <= 0.305      # the results end where the failed step began
+    if algorithm != "adaptive":
+        assert len(e.result.t) == 31 and e.result["faulty.y_lag"][-1] == pytest.approx(1 - 0.99 ** 30)
+    assert not list(tmp_path.glob("tvc_faulty_*"))
+
+
+def test_an_fmu_that_means_its_fmi2terminated_ends_the_run_cleanly(paper_build):
+    """The same discard from an FMU whose generator does not answer fmi2Terminated after every
+    discard (here the faulty FMU's description says it was made by another tool) is the FMU
+    ending the simulation: the results up to the step stand."""
+    description = read_model_description(str(paper_build / "faulty.fmu"))
+    description.generationTool = "an FMI 2.0 exporter that reports fmi2Terminated as meant"
+    slave = FmuSlave("faulty", paper_build / "faulty.fmu", description)
+    result = run(Coupling({"faulty": slave}, [], ["faulty"]), "gauss-seidel", 0.0, 1.0, 0.01,
+                 start_values={"faulty": {"t_discard": 0.305, "u": 1.0}})
     assert result.ended_by == "faulty" and len(result.t) == 31 and result.t[-1] == pytest.approx(0.30)
     assert result["faulty.y_lag"][-1] == pytest.approx(1 - 0.99 ** 30)
-    assert not list(tmp_path.glob("tvc_faulty_*"))
+
+
+def test_a_failed_initialization_shows_the_log_of_the_fmu_that_failed(paper, monkeypatch):
+    """fmpy's printf proxy keeps one logger per process: each instance's messages must still reach
+    that instance's log (they once went to the last FMU instantiated)."""
+    with pytest.raises(SimulationError) as err:
+        simulate(paper, stop_time=0.1, overrides={"spacecraft.m_s": -150.0})
+    e = err.value
+    assert e.component == "spacecraft" and "fmi2ExitInitializationMode returned fatal" in str(e)
+    assert any("m_s = -150.0 must be > 0" in line for line in e.fmu_log) and "m_s = -150.0 must be > 0" in str(e)
+    monkeypatch.setattr("cosim.master.fmu_slave.LOG_LIMIT", 1)
+    with pytest.raises(SimulationError) as err:
+        simulate(paper, stop_time=0.1, overrides={"spacecraft.m_s": -150.0})
+    assert len(err.value.fmu_log) == 1 and "Fatal py exception" in err.value.fmu_log[0]   # the newest kept
+
+
+def test_an_fmu_that_cannot_be_loaded_leaves_no_extraction_behind(paper_build, monkeypatch, tmp_path):
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(paper_build / "faulty.fmu") as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            if not item.filename.startswith("binaries/"):
+                target.writestr(item, source.read(item))
+    with pytest.raises(Exception, match=r"binar|shared|library|platform"):
+        FmuSlave("broken", broken)
+    assert not list((tmp_path / "tmp").iterdir())
 
 
 def test_algebraic_loop_is_detected(paper_build, tmp_path):
