@@ -5,8 +5,8 @@ Prints measured wall times and ratios (not a test; run ``python benchmarks/bench
 1. the 50 s paper burn with the default adaptive algorithm against the monolithic reference,
    side by side (interleaved, best of REPEAT, every time printed): steps, rejections, FMU calls
    and the time per call;
-2. the same burn at a fixed 1 ms: our master (Gauss-Seidel and Jacobi, their time loop in C; and
-   Gauss-Seidel in Python) and libcosim on the same SSP (``numWorkerThreads="0"``: serial);
+2. the same burn at a fixed 1 ms: our master (Gauss-Seidel and Jacobi) and libcosim on the same
+   SSP (``numWorkerThreads="0"``: serial);
 3. the master's cost per macro step on a trivial two-FMU loop, against libcosim: both in fresh
    interpreters (neither carries the state of earlier runs: the FMUs' Python code runs in the
    host's interpreter), from runs of two lengths (the difference cancels loading and
@@ -16,7 +16,9 @@ Prints measured wall times and ratios (not a test; run ``python benchmarks/bench
 libcosim runs in a fresh interpreter (cosim.tools.isolated.run_isolated); our master runs in this
 process for 1. and 2.
 Targets (issue 11): the default run <= 2x the reference and under 3 s; Gauss-Seidel at 1 ms
-<= 1.1x libcosim; the trivial loop <= 1.5x libcosim per step.
+<= 1.1x libcosim; the trivial loop <= 1.5x libcosim per step. Since issue 20 every algorithm
+runs in the one Python time loop (the fixed-step loop in C was retired): this benchmark no
+longer has a C-loop row.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ import time
 from cosim.master import read_system, simulate
 system = read_system(PAYLOAD["ssd"])
 start = time.perf_counter()
-simulate(system, "jacobi", stop_time=PAYLOAD["stop"], native=PAYLOAD["native"])
+simulate(system, "jacobi", stop_time=PAYLOAD["stop"])
 emit({"seconds": time.perf_counter() - start})
 """
 BURN, STEP, LOOP_STEPS, REPEAT = 50.0, 1e-3, 20000, 3
@@ -146,29 +148,26 @@ def main() -> None:
         print(f"\nPaper burn: {BURN:g} s at a fixed h = {STEP * 1e3:g} ms ({int(BURN / STEP)} steps)")
         ours_gs = timed(simulate, paper, "gauss-seidel", stop_time=BURN, step_size=STEP)
         ours_j = timed(simulate, paper, "jacobi", stop_time=BURN, step_size=STEP)
-        python_gs = timed(simulate, paper, "gauss-seidel", stop_time=BURN, step_size=STEP, native=False)
         theirs = run_isolated(LIBCOSIM, {"ssd": str(out / "ssp" / "SystemStructure.ssd"), "stop": BURN},
                               timeout=900)["seconds"]
         print(f"  tvc-cosim master, Gauss-Seidel  {ours_gs:7.2f} s   {ours_gs / theirs:5.2f} x libcosim")
         print(f"  tvc-cosim master, Jacobi        {ours_j:7.2f} s   {ours_j / theirs:5.2f} x libcosim")
-        print(f"  the same Gauss-Seidel in Python {python_gs:7.2f} s   {python_gs / theirs:5.2f} x libcosim")
         print(f"  libcosim (serial)               {theirs:7.2f} s")
         print("  target: Gauss-Seidel <= 1.1 x libcosim")
 
         print(f"\nTrivial two-FMU loop: seconds per step = (T({LOOP_STEPS}) - T({LOOP_STEPS // 10})) / "
               f"{LOOP_STEPS - LOOP_STEPS // 10} steps, each master in a fresh interpreter, best of {REPEAT}")
         ssd = str(out / "trivial_loop.ssd")
-        masters = {"ours": (OURS, {"native": True}), "python": (OURS, {"native": False}), "libcosim": (LIBCOSIM, {})}
+        masters = {"ours": OURS, "libcosim": LIBCOSIM}
         per_step = {name: [] for name in masters}
         for _ in range(REPEAT):                   # interleaved, so that a slow spell of the machine hits all
-            for name, (source, options) in masters.items():
-                seconds = {n: run_isolated(source, {"ssd": ssd, "stop": n * STEP, **options}, timeout=600)["seconds"]
+            for name, source in masters.items():
+                seconds = {n: run_isolated(source, {"ssd": ssd, "stop": n * STEP}, timeout=600)["seconds"]
                            for n in (LOOP_STEPS, LOOP_STEPS // 10)}
                 per_step[name].append((seconds[LOOP_STEPS] - seconds[LOOP_STEPS // 10])
                                       / (LOOP_STEPS - LOOP_STEPS // 10))
-        ours, python_loop, theirs = (min(per_step[name]) for name in masters)
+        ours, theirs = (min(per_step[name]) for name in masters)
         print(f"  tvc-cosim master (Jacobi)  {ours * 1e6:7.1f} us/step")
-        print(f"  the same Jacobi in Python  {python_loop * 1e6:7.1f} us/step   {python_loop / theirs:5.2f} x libcosim")
         print(f"  libcosim (serial)          {theirs * 1e6:7.1f} us/step")
         print(f"  ratio                      {ours / theirs:7.2f} x   (target <= 1.5 x)")
 
