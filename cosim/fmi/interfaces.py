@@ -14,8 +14,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-from cosim.physics.gimbal_motor import reflected_inertia
-from cosim.physics.params import ControllerParams, InitialState, MotorParams, Scenario, SpacecraftParams
+from cosim.physics.gimbal_motor import reflected_inertia, with_stall_current
+from cosim.physics.params import QUANTITY, ControllerParams, InitialState, MotorParams, Scenario, SpacecraftParams
 
 
 @dataclass(frozen=True)
@@ -34,17 +34,11 @@ def declared_parameters(cls: type, only: tuple[str, ...] | None = None) -> tuple
     """The FMU parameters declared on the fields of dataclass ``cls`` (all, or the fields ``only``)."""
     found = []
     for f in fields(cls):
-        fmi = f.metadata.get("fmi")
-        if fmi is None or (only is not None and f.name not in only):
+        declared = f.metadata.get(QUANTITY)
+        if declared is None or declared.fmi is None or (only is not None and f.name not in only):
             continue
-        unit, description, absent = f.metadata["unit"], f.metadata["description"], f.metadata["absent"]
-        if isinstance(fmi, str):
-            found.append(FmuParameter(fmi, unit, description, f.name, None, absent))
-            continue
-        for i, name in enumerate(fmi):
-            found.append(FmuParameter(name, unit if isinstance(unit, str) else unit[i],
-                                      description if isinstance(description, str) else description[i],
-                                      f.name, i, absent))
+        indices = [None] if isinstance(declared.fmi, str) else range(len(declared.fmi))
+        found += [FmuParameter(*declared.element(i), f.name, i, declared.absent) for i in indices]
     return tuple(found)
 
 
@@ -54,6 +48,8 @@ def parameter_values(obj: Any, parameters: tuple[FmuParameter, ...]) -> dict[str
     for p in parameters:
         value = getattr(obj, p.field)
         value = value if p.index is None else value[p.index]
+        if value is None and p.absent is None:
+            raise ValueError(f"{type(obj).__name__}.{p.field} is None: FMU parameter {p.name!r} has no value")
         values[p.name] = float(p.absent if value is None else value)
     return values
 
@@ -95,8 +91,9 @@ def spacecraft_parameters(scenario: Scenario) -> dict[str, float]:
 
 
 def motor_parameters(scenario: Scenario) -> dict[str, float]:
-    """The gimbal_motor FMU's datasheet parameters and gear ratio for ``scenario``."""
-    return {**parameter_values(scenario.motor, MOTOR), **parameter_values(scenario, GEAR)}
+    """The gimbal_motor FMU's datasheet parameters and gear ratio for ``scenario`` (a motor without
+    a stall current gets that of its motor line, ``gimbal_motor.with_stall_current``)."""
+    return {**parameter_values(with_stall_current(scenario.motor), MOTOR), **parameter_values(scenario, GEAR)}
 
 
 def controller_parameters(scenario: Scenario) -> dict[str, float]:

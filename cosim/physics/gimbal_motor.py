@@ -8,10 +8,15 @@ The rotor-inertia term of Eq 3 needs beta_ddot, which a speed-in/torque-out moto
 have; it is carried by the spacecraft as the reflected inertia J_drive = J_em N_g^2 on the beta
 axis (``reflected_inertia``), exactly as the paper's B_M does. The functions here therefore give
 the drive torque without the inertia term. Sign: positive voltage drives beta positive.
+
+The armature current is tau_m / k_t with k_t = tau_stall / I_stall; ``with_stall_current`` gives
+a motor without a stall current the one of its motor line (k_t = k1, see there), so that the
+current is defined for every motor.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import NamedTuple
 
 from cosim.physics.params import MotorParams
@@ -53,6 +58,17 @@ def drive(V_command: float, beta_dot: float, motor: MotorParams, N_g: float) -> 
     tau_em = motor_torque(V, omega_em, motor)
     current = tau_m / motor.k_t if motor.k_t else float("nan")
     return DriveOutputs(V, omega_em, tau_m, tau_em, current, N_g * tau_em)
+
+
+def with_stall_current(motor: MotorParams) -> MotorParams:
+    """``motor`` with a stall current [A]: its own, or tau_stall / k1 without one.
+
+    A DC motor's torque constant [N.m/A] and back-EMF constant [V.s/rad] are the same number in SI
+    (the electrical power k_e omega i is the mechanical power k_t i omega), so the motor line's
+    k1 = V_max / omega_max is its torque constant; it holds at a gearmotor's output as well (both
+    scale with the gear ratio). The datasheet torque constant may differ by a few per cent.
+    """
+    return motor if motor.I_stall is not None else replace(motor, I_stall=motor.tau_stall / motor.k1)
 
 
 def reflected_inertia(motor: MotorParams, N_g: float) -> float:

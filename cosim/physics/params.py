@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import MISSING, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -35,18 +36,68 @@ class InertiaTriangleWarning(UserWarning):
 REQUIRED = MISSING
 
 
-def quantity(default, unit, description, fmi=None, absent=None):
-    """A dataclass field that declares its unit and meaning, and its FMU variable name(s).
+#: The ``dataclasses.field`` metadata key of a field's ``Quantity``.
+QUANTITY = "quantity"
 
-    For a tuple-valued field, ``fmi`` (and ``unit`` or ``description`` where they differ per
-    element) are tuples, one entry per element. ``absent`` is the value an FMU parameter takes
-    when an optional field is None. ``cosim.fmi.interfaces`` builds the FMUs' parameters from
-    these declarations, so each name, unit and default is written here only.
+
+@dataclass(frozen=True)
+class Quantity:
+    """What a dataclass field declares (``quantity``): its unit, meaning and FMU variable name(s).
+
+    For a tuple-valued field, ``fmi`` is a tuple of one name per element, and ``unit`` or
+    ``description`` are such tuples where they differ per element. ``absent`` is the value an FMU
+    parameter takes when an optional field is None.
     """
-    return field(default=default, metadata={"unit": unit, "description": description, "fmi": fmi,
-                                            "absent": absent})
+
+    unit: str | tuple[str, ...]
+    description: str | tuple[str, ...]
+    fmi: str | tuple[str, ...] | None = None
+    absent: float | None = None
+
+    def element(self, index: int | None) -> tuple[str, str, str]:
+        """(FMU name, unit, description) of element ``index`` of a tuple field, or of a scalar (None)."""
+        return tuple(value if isinstance(value, str) or index is None else value[index]
+                     for value in (self.fmi, self.unit, self.description))
+
+    def mismatches(self, default: Any) -> list[str]:
+        """What does not fit a field whose default is ``default``: a tuple default needs one FMU name
+        (and one unit and description, where these are tuples) per element, a scalar one names."""
+        elements = len(default) if isinstance(default, tuple) else None
+        problems = []
+        for what in ("fmi", "unit", "description"):
+            value = getattr(self, what)
+            if isinstance(value, tuple) and elements is None:
+                problems.append(f"{what} has {len(value)} entries but the default {default!r} is no tuple")
+            elif isinstance(value, tuple) and len(value) != elements:
+                problems.append(f"{what} has {len(value)} entries for the {elements} elements of {default!r}")
+            elif what == "fmi" and isinstance(value, str) and elements is not None:
+                problems.append(f"fmi is the one name {value!r} for the {elements} elements of {default!r}")
+            elif not (isinstance(value, (str, tuple)) or (what == "fmi" and value is None)):
+                problems.append(f"{what} = {value!r} is neither a str nor a tuple")
+        return problems
 
 
+def quantity(default, unit, description, fmi=None, absent=None):
+    """A dataclass field that declares its unit and meaning, and its FMU variable name(s) (a
+    ``Quantity``, checked against the default by ``checked_quantities``). ``cosim.fmi.interfaces``
+    builds the FMUs' parameters from these declarations, so each name, unit and default is written
+    here only.
+    """
+    return field(default=default, metadata={QUANTITY: Quantity(unit, description, fmi, absent)})
+
+
+def checked_quantities(cls: type) -> type:
+    """Class decorator above ``@dataclass``: TypeError naming the field whose ``quantity``
+    declaration does not fit its default (``Quantity.mismatches``), when the class is defined."""
+    for f in fields(cls):
+        declared = f.metadata.get(QUANTITY)
+        problems = [] if declared is None else declared.mismatches(f.default)
+        if problems:
+            raise TypeError(f"{cls.__name__}.{f.name}: " + "; ".join(problems))
+    return cls
+
+
+@checked_quantities
 @dataclass(frozen=True)
 class SpacecraftParams:
     """Body, nozzle and thruster (paper Section 4; "m_s = 8 kg" read as the nozzle mass m_n)."""
@@ -117,6 +168,7 @@ class SpacecraftParams:
                 warnings.warn(message, InertiaTriangleWarning, stacklevel=2)
 
 
+@checked_quantities
 @dataclass(frozen=True)
 class SolidMotorParams:
     """The spacecraft's solid rocket motor, for the mass properties at burnout (not in the paper).
@@ -133,6 +185,7 @@ class SolidMotorParams:
     grain_offset: float = quantity(0.65, "m", "propellant C.M. aft of the body C.M. along -z_s")
 
 
+@checked_quantities
 @dataclass(frozen=True)
 class MotorParams:
     """DC motor datasheet values in SI (Table 1 and Section 4). Optional values may be None."""
@@ -142,7 +195,7 @@ class MotorParams:
     tau_stall: float = quantity(REQUIRED, "N.m", "stall torque at V_max", "tau_stall")
     omega_max: float = quantity(REQUIRED, "rad/s", "no-load speed at V_max", "omega_max")
     mass: float = quantity(REQUIRED, "kg", "motor mass")
-    I_stall: float | None = quantity(None, "A", "stall current at V_max", "I_stall", absent=math.nan)
+    I_stall: float | None = quantity(None, "A", "stall current at V_max", "I_stall")
     J_rotor: float | None = quantity(None, "kg.m2", "rotor inertia J_em", "J_rotor", absent=0.0)
     c_f: float | None = quantity(None, "N.m.s/rad", "viscous friction coefficient", "c_f", absent=0.0)
     source: str = ""
@@ -178,6 +231,7 @@ class MotorParams:
             raise ParameterError(f"motor {self.name!r}: invalid " + ", ".join(problems))
 
 
+@checked_quantities
 @dataclass(frozen=True)
 class ControllerParams:
     """Voltage state feedback (Eq 11) and reaction-wheel feed-forward (Eq 12)."""
@@ -214,6 +268,7 @@ class ControllerParams:
             raise ParameterError("invalid controller parameters: " + "; ".join(problems))
 
 
+@checked_quantities
 @dataclass(frozen=True)
 class InitialState:
     """Initial condition: attitude [rad], body rates [rad/s], gimbal [rad, rad/s], wheels [N.m.s]."""
@@ -231,6 +286,7 @@ class InitialState:
         (0.0, 0.0), "N.m.s", tuple(f"initial wheel momentum about body {a}" for a in "xy"), ("h_rx0", "h_ry0"))
 
 
+@checked_quantities
 @dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop run needs."""

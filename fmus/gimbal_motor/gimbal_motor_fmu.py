@@ -17,7 +17,7 @@ from cosim.catalog.scenarios import paper_scenario
 from cosim.fmi.interfaces import DEFAULT_STEP, GIMBAL_MOTOR_FMU, MOTOR, motor_from, motor_parameters, parameter_values
 from cosim.fmi.slave import TvcSlave
 from cosim.fmi.units import UnitReal
-from cosim.physics.gimbal_motor import drive, reflected_inertia
+from cosim.physics.gimbal_motor import drive, reflected_inertia, with_stall_current
 from cosim.physics.params import Scenario
 
 _INPUTS = (
@@ -75,15 +75,17 @@ class GimbalMotor(TvcSlave):
 
     def initialize_state(self):
         if self.motor_name:
-            self._motor = load_catalog(self.catalog_path)[self.motor_name]
-            missing = {p.field: p.absent for p in MOTOR if getattr(self._motor, p.field) is None}
-            if missing:
-                note = ", so the current output is NaN" if "I_stall" in missing else ""
-                self.log(f"motor {self.motor_name!r} has no {', '.join(missing)} in the catalog: taken as "
-                         + ", ".join(f"{name} = {value}" for name, value in missing.items()) + note,
-                         Fmi2Status.warning)
+            entry = load_catalog(self.catalog_path)[self.motor_name]
+            self._motor = with_stall_current(entry)
             for name, value in parameter_values(self._motor, MOTOR).items():
                 setattr(self, name, value)
+            missing = [p.name for p in MOTOR if getattr(entry, p.field) is None]
+            if missing:
+                basis = (" (I_stall = tau_stall / k1: the torque constant is the back-EMF constant "
+                         "k1 = V_max / omega_max)" if "I_stall" in missing else "")
+                self.log(f"motor {self.motor_name!r} has no {', '.join(missing)} in the catalog: taken as "
+                         + ", ".join(f"{name} = {getattr(self, name):.6g}" for name in missing) + basis,
+                         Fmi2Status.warning)
         else:
             self._motor = motor_from(vars(self))
         self.J_reflected = reflected_inertia(self._motor, self.N_g)

@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 
 from cosim.catalog.load import load_catalog, load_motor
-from cosim.physics.gimbal_motor import drive, reflected_inertia
+from cosim.physics.gimbal_motor import drive, reflected_inertia, with_stall_current
 from cosim.tools.isolated import run_isolated
 from tests.fmus.harness import HARNESS
 
@@ -67,18 +67,28 @@ def test_outputs_valid_after_initialization(fmus):
     assert result["parameters"]["J_reflected"] == pytest.approx(PAPER.J_rotor * 400.0, rel=1e-12)
 
 
-def test_motor_name_overrides_the_numeric_parameters(fmus):
-    name = "FAULHABER_3272_CR"                      # a catalog motor without current, inertia, friction
+@pytest.mark.parametrize("name", list(load_catalog()))
+def test_motor_name_overrides_the_numeric_parameters(fmus, name):
+    """Every catalog motor: its Table 1 values replace the numeric parameters, and the current is
+    defined (a motor without a stall current gets that of its motor line, tau_stall / k1)."""
     result = run_motor(fmus["gimbal_motor"], {"motor_name": name, "V_max": 99.0}, POINTS[:3])
-    motor = load_motor(name)
+    entry = load_motor(name)
+    motor = with_stall_current(entry)
+    assert result["error"] is None
     for row, (V_cmd, beta_dot) in zip(result["rows"], POINTS):
-        want = expected(V_cmd, beta_dot, motor)
-        assert math.isnan(row[1]) and math.isnan(want[1])           # no stall current: no current
-        assert row[:1] + row[2:] == pytest.approx(want[:1] + want[2:], rel=1e-12, abs=1e-12)
-    assert result["parameters"]["V_max"] == motor.V_max
-    assert result["parameters"]["J_reflected"] == 0.0
+        assert all(math.isfinite(value) for value in row)
+        assert row == pytest.approx(expected(V_cmd, beta_dot, motor), rel=1e-12, abs=1e-12)
+    assert result["parameters"]["V_max"] == entry.V_max
+    assert result["parameters"]["I_stall"] == pytest.approx(entry.I_stall or entry.tau_stall * entry.omega_max
+                                                            / entry.V_max, rel=1e-12)
+    assert result["parameters"]["J_reflected"] == reflected_inertia(entry, 10.0)
     warnings = [text for status, _, text in result["messages"] if status == 1]
-    assert len(warnings) == 1 and "I_stall, J_rotor, c_f" in warnings[0]
+    missing = [label for label, value in (("I_stall", entry.I_stall), ("J_rotor", entry.J_rotor), ("c_f", entry.c_f))
+               if value is None]
+    assert len(warnings) == (1 if missing else 0)
+    if missing:
+        assert f"no {', '.join(missing)} in the catalog" in warnings[0]
+        assert ("tau_stall / k1" in warnings[0]) == (entry.I_stall is None)
 
 
 def test_unknown_motor_name_fails_with_the_known_names(fmus):
