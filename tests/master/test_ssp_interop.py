@@ -12,6 +12,7 @@ from cosim.catalog.scenarios import paper_scenario
 from cosim.master import read_system, simulate, write_ssp
 from cosim.tools.isolated import run_isolated
 from cosim.tools.systems import paper_system, vendor_motor_system
+from tests.ecos import LOAD_ECOSPY_SOURCE
 
 pytestmark = pytest.mark.integration
 COMPARED = ("spacecraft.beta", "spacecraft.delta_FT", "spacecraft.phi", "gimbal_motor.V")
@@ -70,8 +71,8 @@ def test_fmpy_simulate_ssp_applies_the_bound_parameters_given_as_its_set(paper_b
     assert all(abs(ours[n][-1] - default[n][-1]) > 0.05 * np.max(np.abs(ours[n])) for n in COMPARED)
 
 
-ECOS = """
-from ecospy import EcosSimulation
+ECOS = LOAD_ECOSPY_SOURCE + """
+EcosSimulation = load_ecospy().EcosSimulation
 sim = EcosSimulation(step_size=1e-3, ssp_path=PAYLOAD["ssp"])
 sim.init()                                   # no parameter set named
 rows = []
