@@ -4,7 +4,9 @@
 The fast cases fail while the system file or the options are read, before any FMU is loaded (their
 FMU files do not even exist); the integration ones need the built FMUs (``paper_build``)."""
 
+import shutil
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -171,7 +173,9 @@ def test_there_are_at_least_twenty_five_cases():
 # ------------------------------------------------------------------------------ with built FMUs
 
 def discrete_ssd(folder, fmu, start_count) -> str:
-    """One discrete.fmu component whose Integer parameter start_count is bound to ``start_count``."""
+    """One discrete.fmu component whose Integer parameter start_count is bound to ``start_count``
+    (the SSD and a copy of the FMU in ``folder``)."""
+    fmu = Path(shutil.copy(fmu, folder))
     a = Component("a", fmu, {"count": Connector("count", "output", "Integer")}, {"start_count": start_count})
     return str(write_ssd(System("d", folder / "d.ssd", {"a": a}, [], stop_time=0.1, step_size=0.01),
                          folder / "d.ssd"))
@@ -215,7 +219,9 @@ def test_a_bound_value_that_the_parameter_link_replaces_is_a_warning(paper_build
     from cosim.master import read_system
     from cosim.tools.systems import paper_system
 
-    system = paper_system(paper_build)
+    for name in ("spacecraft", "gimbal_motor", "controller"):
+        shutil.copy(paper_build / f"{name}.fmu", tmp_path)
+    system = paper_system(tmp_path)
     system.components["spacecraft"].parameters["J_drive"] = 0.005
     ssd = write_ssd(system, tmp_path / "SystemStructure.ssd")
     assert read_system(ssd).components["spacecraft"].parameters["J_drive"] == 0.005
