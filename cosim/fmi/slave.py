@@ -47,6 +47,11 @@ _NOT_STATE = frozenset({
 PACKAGE = __name__.split(".")[0]
 
 
+class StepDiscarded(Exception):
+    """Raised by :meth:`TvcSlave.advance` to discard a communication step (fmi2Discard); the message
+    is the reason, logged with the step's time by :meth:`TvcSlave.do_step`."""
+
+
 def read_stamp(package_dir: Path) -> dict[str, Any]:
     """The build stamp in the staged package folder ``package_dir``; empty if it has none."""
     try:
@@ -251,7 +256,9 @@ class TvcSlave(Fmi2Slave):
         Returns
         -------
         bool
-            ``True`` if the step was completed (``False`` yields fmi2Discard).
+            ``True`` if the step was completed. To discard it (fmi2Discard), raise
+            :class:`StepDiscarded` with the reason (cause and state); a bare ``False`` is
+            logged as a discard without a reason.
         """
 
     def require_positive(self, *names: str) -> list[str]:
@@ -291,8 +298,15 @@ class TvcSlave(Fmi2Slave):
         self._refresh_outputs()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        """fmi2DoStep: :meth:`advance`, then mark outputs for recomputation."""
-        completed = self.advance(current_time, step_size)
+        """fmi2DoStep: :meth:`advance`, then mark outputs for recomputation. A discarded step is
+        logged with fmi2Discard status: ``doStep from t = ... s by ... s discarded: <reason>``."""
+        try:
+            completed = self.advance(current_time, step_size)
+            reason = "advance gave no reason"
+        except StepDiscarded as discarded:
+            completed, reason = False, str(discarded)
+        if not completed:
+            self.log(f"doStep from t = {current_time!r} s by {step_size!r} s discarded: {reason}", Fmi2Status.discard)
         self._outputs_stale = True
         return completed
 

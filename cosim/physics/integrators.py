@@ -1,4 +1,4 @@
-"""Integrators for the FMUs' internal time stepping: fixed-step RK4, and the error-controlled
+"""The integrator of the spacecraft FMU's internal time stepping: the error-controlled
 Dormand-Prince 5(4) pair whose step is carried from one call to the next."""
 
 from __future__ import annotations
@@ -7,44 +7,6 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-
-
-def rk4_substeps(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray, h: float,
-                 n_sub: int, *args: Any) -> np.ndarray:
-    """Integrate ``dx/dt = rhs(t, x, *args)`` over ``[t, t + h]`` with classical RK4.
-
-    Parameters
-    ----------
-    rhs : callable
-        Right-hand side ``rhs(t, x, *args) -> dx/dt`` (state units per s).
-    t : float
-        Start time [s].
-    x : numpy.ndarray
-        State at ``t``; not modified.
-    h : float
-        Interval length [s].
-    n_sub : int
-        Number of equal RK4 substeps, ``dt = h / n_sub``.
-    *args
-        Extra arguments passed to ``rhs`` (held inputs, parameters).
-
-    Returns
-    -------
-    numpy.ndarray
-        State at ``t + h``. Local error O(dt**5) per substep, global error
-        O(dt**4) over the interval, for smooth ``rhs`` with inputs held constant.
-    """
-    dt = h / n_sub
-    x = np.asarray(x, dtype=float)
-    for i in range(n_sub):
-        ti = t + i * dt
-        k1 = rhs(ti, x, *args)
-        k2 = rhs(ti + 0.5 * dt, x + 0.5 * dt * k1, *args)
-        k3 = rhs(ti + 0.5 * dt, x + 0.5 * dt * k2, *args)
-        k4 = rhs(ti + dt, x + dt * k3, *args)
-        x = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return x
-
 
 # Dormand-Prince 5(4) (Hairer, Norsett & Wanner, Solving ODEs I, Table 5.2): nodes C, stage
 # weights A (row i: the weights of stages 0 .. i-1), 5th-order weights B (the last stage is the
@@ -82,8 +44,9 @@ def integrate_controlled(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray
 
     ``first_step`` [s] is the step to try first (the previous call's ``next_step``); steps never
     exceed ``max_step`` [s]. A step shortened to end at ``t_end`` does not shorten the next
-    call's first step. ValueError if the step must shrink below 1e-12 of the interval (a
-    non-finite derivative, for example).
+    call's first step. ValueError, naming the cause, if a derivative is not finite, or if the
+    step must shrink below 1e-12 of the interval or the error estimate overflows (tolerances that
+    cannot be met, or an unbounded derivative).
     """
     x = np.asarray(x, dtype=float)
     h = min(first_step, max_step)
@@ -109,9 +72,12 @@ def integrate_controlled(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray
             proposal = min(max_step, max(step * factor, h if last else 0.0))
             h = proposal
         else:
+            if not np.all(np.isfinite(k)):
+                raise ValueError(f"step of {step:.3g} s from t = {t:.9g} s rejected: the derivative is not finite")
             if not np.isfinite(error) or step <= min_step:
-                raise ValueError(f"step rejected at t = {t:.9g} s down to {step:.3g} s "
-                                 f"(error estimate {error:.3g}): the derivative is not finite or unbounded")
+                raise ValueError(f"step rejected at t = {t:.9g} s down to {step:.3g} s (error estimate {error:.3g}): "
+                                 f"rtol = {rtol:.3g}, atol = {atol:.3g} cannot be met (below about 1e-15 they "
+                                 f"never can), or the derivative is unbounded")
             rejected += 1
             h = step * max(_MIN_FACTOR, _SAFETY * error ** -0.2)
     return StepRecord(x, proposal, evaluations, rejected)

@@ -9,6 +9,7 @@ repeats exactly. The thrust is F_T for t < T_b and 0 after; a step that crosses 
 there. The outputs have no direct feed-through. See docs/fmus/spacecraft.md.
 """
 
+import math
 import warnings
 from dataclasses import replace
 
@@ -18,10 +19,10 @@ from pythonfmu.enums import Fmi2Status
 
 from cosim.catalog.scenarios import paper_scenario
 from cosim.fmi.interfaces import DEFAULT_STEP, SPACECRAFT_FMU, spacecraft_from, spacecraft_parameters
-from cosim.fmi.slave import TvcSlave
+from cosim.fmi.slave import StepDiscarded, TvcSlave
 from cosim.physics.integrators import integrate_controlled
 from cosim.physics.params import ParameterError, Scenario
-from cosim.physics.spacecraft import initial_state, outputs, spacecraft_rhs
+from cosim.physics.spacecraft import STATE_NAMES, initial_state, outputs, spacecraft_rhs
 
 _INTEGRATION = (
     ("tolerance", "1", 1e-6, "relative and absolute error tolerance of each internal step"),
@@ -105,6 +106,9 @@ class Spacecraft(TvcSlave):
         self.delta_FT, self.dv_z = y.delta_FT, y.dv_z
 
     def advance(self, current_time, step_size):
+        held = [f"{name} = {getattr(self, name)!r}" for name, _, _ in _INPUTS if not math.isfinite(getattr(self, name))]
+        if held:
+            raise StepDiscarded(f"the input {', '.join(held)} N.m is not finite")
         end = current_time + step_size
         cutoff = min(max(self.T_b, current_time), end)
         for start, stop, params in ((current_time, cutoff, self._burn), (cutoff, end, self._coast)):
@@ -114,8 +118,9 @@ class Spacecraft(TvcSlave):
                                                   self.tolerance, self.tolerance, self.max_internal_step,
                                                   self.M_ox, self.tau_rx, self.tau_ry, params)
                 except ValueError as err:
-                    self.log(str(err), Fmi2Status.error)
-                    return False
+                    state = ", ".join(f"{name} = {value:.9g}" for name, value in zip(STATE_NAMES, self._x))
+                    raise StepDiscarded(f"the internal integration over [{start!r}, {stop!r}] s failed: {err}; "
+                                        f"state at t = {start!r} s: {state}") from None
                 self._x, self._next_step = record.x, record.next_step
                 self.rhs_evaluations += record.evaluations
                 self.rejected_steps += record.rejected

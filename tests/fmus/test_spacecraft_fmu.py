@@ -205,3 +205,28 @@ emit({"error": error, "messages": f.messages})  # no further FMI calls after fmi
     assert "fmi2ExitInitializationMode failed with status 4" in result["error"]
     errors = [text for status, _, text in result["messages"] if status == 3]
     assert len(errors) == 1 and shown in errors[0]
+
+
+@pytest.mark.parametrize("params, inputs, cause", [
+    ({"tolerance": 1e-300}, {}, "rtol = 1e-300, atol = 1e-300 cannot be met"),
+    ({}, {"tau_ry": math.nan}, "the input tau_ry = nan N.m is not finite"),
+])
+def test_a_discarded_step_logs_its_cause_time_and_state(fmus, params, inputs, cause):
+    """doStep returns fmi2Discard, with one fmi2Discard message naming the step, the cause and the state."""
+    result = run_isolated(HARNESS + r'''
+f = open_fmu(PAYLOAD["fmu"], "sc", PAYLOAD["params"])
+f.fmu.exitInitializationMode()
+f.set(PAYLOAD["inputs"])
+try:
+    f.fmu.doStep(0.25, 1e-3)
+    status = 0
+except Exception as exc:                      # fmpy raises FMICallException on fmi2Discard
+    status = getattr(exc, "status", str(exc))
+emit({"status": status, "messages": f.messages})
+''', {"fmu": str(fmus["spacecraft"]), "params": params, "inputs": inputs})
+    assert result["status"] == 2                                    # fmi2Discard
+    discards = [text for status, _, text in result["messages"] if status == 2]
+    assert len(discards) == 1, result["messages"]
+    assert discards[0].startswith("doStep from t = 0.25 s by 0.001 s discarded: ") and cause in discards[0]
+    integration_failed = "the internal integration over [0.25, 0.251] s failed: " in discards[0]
+    assert integration_failed == ("state at t = 0.25 s: q0 = 1, q1 = 0" in discards[0]) == ("tolerance" in params)
