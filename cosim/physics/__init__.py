@@ -8,7 +8,6 @@ spacecraft  body + gimbaled nozzle + reaction wheels, full nonlinear two-body dy
 gimbal_motor  DC motor with gearbox (Eq 3-5)
 controller  voltage state feedback u = -KX (Eq 11) and the reaction-wheel law (Eq 12)
 linear      the paper's linear model (Eq 10) and a numerical linearization of the nonlinear one
-invariants  angular momentum and kinetic energy, for conservation checks
 thermal     two-node thermal model of the motor winding (datasheet R_th1, R_th2, time constants)
 mass_properties  the body's mass, inertia and C.M. after the solid motor has burned
 """

@@ -21,7 +21,6 @@ from pythonfmu import Fmi2Causality, Fmi2Variability, Real
 
 from cosim.fmi.slave import STAMP_FILE, TvcSlave
 from cosim.fmi.units import UnitReal, si_exponents
-from cosim.physics.integrators import rk4_substeps
 from cosim.tools.fmu_build import build_fmus
 from cosim.tools.isolated import run_isolated
 from cosim.tools.launcher import LAUNCHER_COPY, supported
@@ -29,6 +28,7 @@ from cosim.tools.manifest import combined_hash, fmu_inputs
 from cosim.tools.sources import Sources
 from tests import REPO
 from tests.fmus.harness import HARNESS
+from tests.fmus.toy.toy_fmu import rk4_substeps
 
 TOY = Path(__file__).parent / "toy" / "toy_fmu.py"
 DEFAULTS = {"mass": 2.0, "damping": 0.3, "stiffness": 5.0, "x0": 0.1, "v0": -0.2}

@@ -8,8 +8,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.physics import spacecraft
-from cosim.physics.invariants import angular_momentum_N, kinetic_energy
 from cosim.physics.params import InitialState, SpacecraftParams
+from tests.physics.support import angular_momentum_N, kinetic_energy
 
 #: asymmetric geometry with every offset switched on, thrust off, drive inertia on
 FREE = SpacecraftParams(F_T=0.0, x_s=0.03, y_s=-0.05, rho_nT=(0.02, 0.01, 0.0), J_drive=0.0164)

@@ -5,7 +5,8 @@ import pytest
 
 from cosim.catalog.scenarios import paper_scenario
 from cosim.physics.linear import paper_linear_model
-from cosim.reference.monolithic import simulate_linear, simulate_reference
+from cosim.reference.monolithic import simulate_reference
+from tests.reference.support import simulate_linear
 
 
 @pytest.fixture(scope="module")

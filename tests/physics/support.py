@@ -1,4 +1,4 @@
-"""Angular momentum and kinetic energy of the two-body system, for conservation checks."""
+"""Angular momentum and kinetic energy of the two-body system, for the tests' conservation checks."""
 
 from __future__ import annotations
 
