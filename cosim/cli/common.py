@@ -86,7 +86,7 @@ class RunProgress:
         self.start_time, self.steps = start_time, 0
         self.began = self.drawn = time.perf_counter()
         self.bar = tqdm(total=stop_time - start_time, file=stream or sys.stderr, bar_format=self.FORMAT,
-                        mininterval=self.INTERVAL, dynamic_ncols=True)
+                        mininterval=self.INTERVAL, nrows=20)   # one bar: never hidden below a tiny screen
 
     def __call__(self, t: float) -> None:
         self.steps += 1

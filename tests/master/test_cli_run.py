@@ -129,6 +129,6 @@ def test_run_shows_a_progress_bar_on_a_terminal_unless_quiet(paper_build):
     code, err = run_on_a_terminal(["run", paper, "--stop", "2"])
     assert code == 0
     final = err.replace("\r\n", "\n").split("\r")[-1]
-    assert re.search(r"100%\|#{30}\| t = 2\.000 of 2 s, \d+ steps, \d+ steps/s", final), err
+    assert re.search(r"100%\|[#\u2588]{30}\| t = 2\.000 of 2 s, \d+ steps, \d+ steps/s", final), err
     code, err = run_on_a_terminal(["run", paper, "--stop", "2", "--quiet"])
     assert code == 0 and "steps/s" not in err
