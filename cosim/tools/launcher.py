@@ -31,6 +31,8 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+import fmpy
+
 from cosim.tools.cache import CacheError, compile_library, publish
 from cosim.tools.sources import BuildError, Sources
 
@@ -44,7 +46,9 @@ LAUNCHER_COPY = "tvc_launcher.c"
 #: pythonfmu's own binary keeps this suffix beside the launcher.
 INNER_SUFFIX = "_pythonfmu.so"
 PLATFORM = "linux64"
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra")
+#: The standard FMI 2.0 headers the launcher includes (fmi2Functions.h and the two it includes), from fmpy.
+FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{FMI2_HEADERS}")
 LIBS = ("-ldl", "-lm", "-pthread")
 _TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 

@@ -35,8 +35,11 @@
  *    state (resources/tvc_rules.txt: one line "type vr causality variability" per variable).
  *    Each violation is logged through the host's logger with category "logStatusError".
  *
- * Everything else is forwarded unchanged. Python's C API is resolved with dlsym only: the
- * launcher does not link libpython. C99 + POSIX (dladdr, a GNU extension).
+ * Everything else is forwarded unchanged, each function by the one macro FORWARD. The FMI types
+ * and prototypes are the standard FMI 2.0 headers (fmi2Functions.h, which declares every function
+ * exported; cosim.tools.launcher compiles with -I to the copy fmpy ships). Python's C API is
+ * resolved with dlsym only: the launcher does not link libpython. C99 + POSIX (dladdr, a GNU
+ * extension).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -49,36 +52,7 @@
 #include <string.h>
 #include <wchar.h>
 
-/* ------------------------------------------------------------------ FMI 2.0 types */
-typedef void *fmi2Component;
-typedef void *fmi2ComponentEnvironment;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef double fmi2Real;
-typedef int fmi2Integer;
-typedef int fmi2Boolean;
-typedef char fmi2Char;
-typedef const fmi2Char *fmi2String;
-typedef char fmi2Byte;
-
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
-typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
-
-typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
-typedef void (*fmi2CallbackFreeMemory)(void *);
-typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
-
-typedef struct {
-    const fmi2CallbackLogger logger;
-    const fmi2CallbackAllocateMemory allocateMemory;
-    const fmi2CallbackFreeMemory freeMemory;
-    const fmi2StepFinished stepFinished;
-    const fmi2ComponentEnvironment componentEnvironment;
-} fmi2CallbackFunctions;
-
-#define EXPORT __attribute__((visibility("default")))
+#include "fmi2Functions.h"
 
 #if defined(__GNUC__) && !defined(__clang__)
 /* Messages and paths are cut to their buffers on purpose (snprintf): no warning for that. */
@@ -91,47 +65,22 @@ typedef struct {
 #define RULES_FILE "tvc_rules.txt"
 #define INNER_SUFFIX "_pythonfmu.so"
 #define MESSAGE_SIZE 2048
+#define MAX_SITE_PATHS 32   /* "path" lines of tvc_python.txt read; more are ignored */
 
 /* ------------------------------------------------------------------ the pythonfmu binary */
+/* The FMI 2.0 Co-Simulation functions the launcher takes from pythonfmu's binary (X-macro). */
+#define FMI2_FUNCTIONS(X)                                                                                      \
+    X(GetTypesPlatform) X(GetVersion) X(SetDebugLogging) X(Instantiate) X(FreeInstance) X(SetupExperiment)       \
+    X(EnterInitializationMode) X(ExitInitializationMode) X(Terminate) X(Reset) X(GetReal) X(GetInteger)          \
+    X(GetBoolean) X(GetString) X(SetReal) X(SetInteger) X(SetBoolean) X(SetString) X(GetFMUstate)                \
+    X(SetFMUstate) X(FreeFMUstate) X(SerializedFMUstateSize) X(SerializeFMUstate) X(DeSerializeFMUstate)        \
+    X(GetDirectionalDerivative) X(SetRealInputDerivatives) X(GetRealOutputDerivatives) X(DoStep) X(CancelStep)  \
+    X(GetStatus) X(GetRealStatus) X(GetIntegerStatus) X(GetBooleanStatus) X(GetStringStatus)
+
 typedef struct {
-    const char *(*GetTypesPlatform)(void);
-    const char *(*GetVersion)(void);
-    fmi2Status (*SetDebugLogging)(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
-    fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
-                                 fmi2Boolean, fmi2Boolean);
-    void (*FreeInstance)(fmi2Component);
-    fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean, fmi2Real);
-    fmi2Status (*EnterInitializationMode)(fmi2Component);
-    fmi2Status (*ExitInitializationMode)(fmi2Component);
-    fmi2Status (*Terminate)(fmi2Component);
-    fmi2Status (*Reset)(fmi2Component);
-    fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Real[]);
-    fmi2Status (*GetInteger)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Integer[]);
-    fmi2Status (*GetBoolean)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Boolean[]);
-    fmi2Status (*GetString)(fmi2Component, const fmi2ValueReference[], size_t, fmi2String[]);
-    fmi2Status (*SetReal)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Real[]);
-    fmi2Status (*SetInteger)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[]);
-    fmi2Status (*SetBoolean)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Boolean[]);
-    fmi2Status (*SetString)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2String[]);
-    fmi2Status (*GetFMUstate)(fmi2Component, fmi2FMUstate *);
-    fmi2Status (*SetFMUstate)(fmi2Component, fmi2FMUstate);
-    fmi2Status (*FreeFMUstate)(fmi2Component, fmi2FMUstate *);
-    fmi2Status (*SerializedFMUstateSize)(fmi2Component, fmi2FMUstate, size_t *);
-    fmi2Status (*SerializeFMUstate)(fmi2Component, fmi2FMUstate, fmi2Byte[], size_t);
-    fmi2Status (*DeSerializeFMUstate)(fmi2Component, const fmi2Byte[], size_t, fmi2FMUstate *);
-    fmi2Status (*GetDirectionalDerivative)(fmi2Component, const fmi2ValueReference[], size_t,
-                                           const fmi2ValueReference[], size_t, const fmi2Real[], fmi2Real[]);
-    fmi2Status (*SetRealInputDerivatives)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[],
-                                          const fmi2Real[]);
-    fmi2Status (*GetRealOutputDerivatives)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2Integer[],
-                                           fmi2Real[]);
-    fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
-    fmi2Status (*CancelStep)(fmi2Component);
-    fmi2Status (*GetStatus)(fmi2Component, const fmi2StatusKind, fmi2Status *);
-    fmi2Status (*GetRealStatus)(fmi2Component, const fmi2StatusKind, fmi2Real *);
-    fmi2Status (*GetIntegerStatus)(fmi2Component, const fmi2StatusKind, fmi2Integer *);
-    fmi2Status (*GetBooleanStatus)(fmi2Component, const fmi2StatusKind, fmi2Boolean *);
-    fmi2Status (*GetStringStatus)(fmi2Component, const fmi2StatusKind, fmi2String *);
+#define POINTER(name) fmi2##name##TYPE *name;
+    FMI2_FUNCTIONS(POINTER)
+#undef POINTER
     void (*dropGuard)(void);   /* pythonfmu's finalizePythonInterpreter, if it has one */
 } Inner;
 
@@ -293,8 +242,9 @@ static const Rule *find_rule(int type, unsigned int vr) {
 
 /* Python: make an interpreter available. 0 on success, else a message in error. */
 static int setup_python(const char *resources, char *error, size_t error_size) {
+    /* static, not on the stack (MAX_SITE_PATHS x PATH_MAX = 128 KiB): setup_python runs once, under setup_lock */
+    static char paths[MAX_SITE_PATHS][PATH_MAX];
     char config_path[PATH_MAX], line[PATH_MAX + 16], recorded[PATH_MAX] = "", home[PATH_MAX] = "";
-    char paths[32][PATH_MAX];
     int n_paths = 0;
     const char *wanted;
     void *library = RTLD_DEFAULT;
@@ -308,7 +258,7 @@ static int setup_python(const char *resources, char *error, size_t error_size) {
             chomp(line);
             if (strncmp(line, "libpython ", 10) == 0) snprintf(recorded, sizeof recorded, "%s", line + 10);
             else if (strncmp(line, "home ", 5) == 0) snprintf(home, sizeof home, "%s", line + 5);
-            else if (strncmp(line, "path ", 5) == 0 && n_paths < 32)
+            else if (strncmp(line, "path ", 5) == 0 && n_paths < MAX_SITE_PATHS)
                 snprintf(paths[n_paths++], PATH_MAX, "%s", line + 5);
         }
         fclose(file);
@@ -407,14 +357,12 @@ static int setup_python(const char *resources, char *error, size_t error_size) {
     return 0;
 }
 
-#define RESOLVE(field, name)                                              \
-    do {                                                                  \
-        *(void **)(&inner.field) = dlsym(handle, "fmi2" name);            \
-        if (inner.field == NULL) {                                        \
-            snprintf(error, error_size, "%s has no fmi2" name, path);     \
-            return -1;                                                    \
-        }                                                                 \
-    } while (0)
+#define RESOLVE(name)                                                     \
+    *(void **)(&inner.name) = dlsym(handle, "fmi2" #name);                \
+    if (inner.name == NULL) {                                             \
+        snprintf(error, error_size, "%s has no fmi2" #name, path);        \
+        return -1;                                                        \
+    }
 
 static int load_inner(const char *path, char *error, size_t error_size) {
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
@@ -423,40 +371,7 @@ static int load_inner(const char *path, char *error, size_t error_size) {
         snprintf(error, error_size, "cannot load pythonfmu's binary %s: %s", path, reason ? reason : "unknown error");
         return -1;
     }
-    RESOLVE(GetTypesPlatform, "GetTypesPlatform");
-    RESOLVE(GetVersion, "GetVersion");
-    RESOLVE(SetDebugLogging, "SetDebugLogging");
-    RESOLVE(Instantiate, "Instantiate");
-    RESOLVE(FreeInstance, "FreeInstance");
-    RESOLVE(SetupExperiment, "SetupExperiment");
-    RESOLVE(EnterInitializationMode, "EnterInitializationMode");
-    RESOLVE(ExitInitializationMode, "ExitInitializationMode");
-    RESOLVE(Terminate, "Terminate");
-    RESOLVE(Reset, "Reset");
-    RESOLVE(GetReal, "GetReal");
-    RESOLVE(GetInteger, "GetInteger");
-    RESOLVE(GetBoolean, "GetBoolean");
-    RESOLVE(GetString, "GetString");
-    RESOLVE(SetReal, "SetReal");
-    RESOLVE(SetInteger, "SetInteger");
-    RESOLVE(SetBoolean, "SetBoolean");
-    RESOLVE(SetString, "SetString");
-    RESOLVE(GetFMUstate, "GetFMUstate");
-    RESOLVE(SetFMUstate, "SetFMUstate");
-    RESOLVE(FreeFMUstate, "FreeFMUstate");
-    RESOLVE(SerializedFMUstateSize, "SerializedFMUstateSize");
-    RESOLVE(SerializeFMUstate, "SerializeFMUstate");
-    RESOLVE(DeSerializeFMUstate, "DeSerializeFMUstate");
-    RESOLVE(GetDirectionalDerivative, "GetDirectionalDerivative");
-    RESOLVE(SetRealInputDerivatives, "SetRealInputDerivatives");
-    RESOLVE(GetRealOutputDerivatives, "GetRealOutputDerivatives");
-    RESOLVE(DoStep, "DoStep");
-    RESOLVE(CancelStep, "CancelStep");
-    RESOLVE(GetStatus, "GetStatus");
-    RESOLVE(GetRealStatus, "GetRealStatus");
-    RESOLVE(GetIntegerStatus, "GetIntegerStatus");
-    RESOLVE(GetBooleanStatus, "GetBooleanStatus");
-    RESOLVE(GetStringStatus, "GetStringStatus");
+    FMI2_FUNCTIONS(RESOLVE)
     *(void **)(&inner.dropGuard) = dlsym(handle, "finalizePythonInterpreter");
     return 0;
 }
@@ -542,14 +457,29 @@ static int may_set_all(Instance *instance, const char *function, int type, const
     return 1;
 }
 
+/* 1 if fmi2DoStep may run in the instance's state with this step size [s], else logs why and returns 0. */
+static int may_step(Instance *instance, fmi2Real step_size) {
+    if (instance->state != S_STEP) {
+        instance_error(instance, "fmi2DoStep: not allowed %s (the instance is in %s)",
+                       instance->state == S_TERMINATED ? "after fmi2Terminate" : "before fmi2ExitInitializationMode",
+                       STATE_NAMES[instance->state]);
+        return 0;
+    }
+    if (!isfinite(step_size) || !(step_size > 0.0)) {
+        instance_error(instance, "fmi2DoStep: the communication step size must be finite and > 0, not %g", step_size);
+        return 0;
+    }
+    return 1;
+}
+
 /* ------------------------------------------------------------------ exported FMI functions */
-EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }   /* fixed by the FMI 2.0 headers */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 
-EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
 
-EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
-                                     fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
-                                     fmi2Boolean visible, fmi2Boolean loggingOn) {
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
     char error[MESSAGE_SIZE];
     Instance *instance;
     size_t name_length = instanceName ? strlen(instanceName) : 0;
@@ -590,7 +520,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     return instance;
 }
 
-EXPORT void fmi2FreeInstance(fmi2Component c) {
+void fmi2FreeInstance(fmi2Component c) {
     Instance *instance = c;
     if (instance == NULL) return;
     /* after fmi2Fatal pythonfmu's instance is half torn down: it is not freed a second time */
@@ -599,198 +529,72 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
     else free(instance);
 }
 
-#define INSTANCE(function)                                                 \
-    Instance *instance = c;                                                \
-    if (instance == NULL) return fmi2Error;                                \
-    if (instance->state == S_FATAL) return refuse_after_fatal(instance, function)
-
-EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                                      const fmi2String categories[]) {
-    INSTANCE("fmi2SetDebugLogging");
-    return status_of(instance, inner.SetDebugLogging(instance->inner, loggingOn, nCategories, categories));
-}
-
-EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                                      fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    INSTANCE("fmi2SetupExperiment");
-    return status_of(instance, inner.SetupExperiment(instance->inner, toleranceDefined, tolerance, startTime,
-                                                     stopTimeDefined, stopTime));
-}
-
-EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    fmi2Status status;
-    INSTANCE("fmi2EnterInitializationMode");
-    status = inner.EnterInitializationMode(instance->inner);
-    if (status <= fmi2Warning) instance->state = S_INITIALIZATION;
-    return status_of(instance, status);
-}
-
-EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    fmi2Status status;
-    INSTANCE("fmi2ExitInitializationMode");
-    status = inner.ExitInitializationMode(instance->inner);
-    if (status <= fmi2Warning) instance->state = S_STEP;
-    return status_of(instance, status);
-}
-
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) {
-    fmi2Status status;
-    INSTANCE("fmi2Terminate");
-    status = inner.Terminate(instance->inner);
-    if (status <= fmi2Warning) instance->state = S_TERMINATED;
-    return status_of(instance, status);
-}
-
-EXPORT fmi2Status fmi2Reset(fmi2Component c) {
-    fmi2Status status;
-    INSTANCE("fmi2Reset");
-    status = inner.Reset(instance->inner);
-    if (status <= fmi2Warning) instance->state = S_INSTANTIATED;
-    return status_of(instance, status);
-}
-
-EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    INSTANCE("fmi2GetReal");
-    return status_of(instance, inner.GetReal(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    INSTANCE("fmi2GetInteger");
-    return status_of(instance, inner.GetInteger(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    INSTANCE("fmi2GetBoolean");
-    return status_of(instance, inner.GetBoolean(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    INSTANCE("fmi2GetString");
-    return status_of(instance, inner.GetString(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    INSTANCE("fmi2SetReal");
-    if (!may_set_all(instance, "fmi2SetReal", T_REAL, vr, nvr)) return fmi2Error;
-    return status_of(instance, inner.SetReal(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                 const fmi2Integer value[]) {
-    INSTANCE("fmi2SetInteger");
-    if (!may_set_all(instance, "fmi2SetInteger", T_INTEGER, vr, nvr)) return fmi2Error;
-    return status_of(instance, inner.SetInteger(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                 const fmi2Boolean value[]) {
-    INSTANCE("fmi2SetBoolean");
-    if (!may_set_all(instance, "fmi2SetBoolean", T_BOOLEAN, vr, nvr)) return fmi2Error;
-    return status_of(instance, inner.SetBoolean(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                const fmi2String value[]) {
-    INSTANCE("fmi2SetString");
-    if (!may_set_all(instance, "fmi2SetString", T_STRING, vr, nvr)) return fmi2Error;
-    return status_of(instance, inner.SetString(instance->inner, vr, nvr, value));
-}
-
-EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    INSTANCE("fmi2GetFMUstate");
-    return status_of(instance, inner.GetFMUstate(instance->inner, state));
-}
-
-EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
-    INSTANCE("fmi2SetFMUstate");
-    return status_of(instance, inner.SetFMUstate(instance->inner, state));
-}
-
-EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state) {
-    INSTANCE("fmi2FreeFMUstate");
-    return status_of(instance, inner.FreeFMUstate(instance->inner, state));
-}
-
-EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *size) {
-    INSTANCE("fmi2SerializedFMUstateSize");
-    return status_of(instance, inner.SerializedFMUstateSize(instance->inner, state, size));
-}
-
-EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size) {
-    INSTANCE("fmi2SerializeFMUstate");
-    return status_of(instance, inner.SerializeFMUstate(instance->inner, state, bytes, size));
-}
-
-EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size,
-                                          fmi2FMUstate *state) {
-    INSTANCE("fmi2DeSerializeFMUstate");
-    return status_of(instance, inner.DeSerializeFMUstate(instance->inner, bytes, size, state));
-}
-
-EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown[],
-                                               size_t nUnknown, const fmi2ValueReference vKnown[], size_t nKnown,
-                                               const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
-    INSTANCE("fmi2GetDirectionalDerivative");
-    return status_of(instance, inner.GetDirectionalDerivative(instance->inner, vUnknown, nUnknown, vKnown, nKnown,
-                                                              dvKnown, dvUnknown));
-}
-
-EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                              const fmi2Integer order[], const fmi2Real value[]) {
-    INSTANCE("fmi2SetRealInputDerivatives");
-    return status_of(instance, inner.SetRealInputDerivatives(instance->inner, vr, nvr, order, value));
-}
-
-EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                                               const fmi2Integer order[], fmi2Real value[]) {
-    INSTANCE("fmi2GetRealOutputDerivatives");
-    return status_of(instance, inner.GetRealOutputDerivatives(instance->inner, vr, nvr, order, value));
-}
-
-EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
-                             fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    INSTANCE("fmi2DoStep");
-    if (instance->state != S_STEP) {
-        instance_error(instance, "fmi2DoStep: not allowed %s (the instance is in %s)",
-                       instance->state == S_TERMINATED ? "after fmi2Terminate" : "before fmi2ExitInitializationMode",
-                       STATE_NAMES[instance->state]);
-        return fmi2Error;
+/* fmi2<name> with the given parameters: refused with fmi2Error after fmi2Fatal or when `allowed` is
+ * false (which logs why); otherwise forwarded to pythonfmu's binary with `arguments`, and a result of
+ * fmi2OK or fmi2Warning moves the instance to the state `next`. */
+#define FORWARD(name, parameters, arguments, allowed, next)                                  \
+    fmi2Status fmi2##name parameters {                                                       \
+        Instance *instance = c;                                                              \
+        fmi2Status status;                                                                   \
+        if (instance == NULL) return fmi2Error;                                              \
+        if (instance->state == S_FATAL) return refuse_after_fatal(instance, "fmi2" #name);   \
+        if (!(allowed)) return fmi2Error;                                                    \
+        status = inner.name arguments;                                                       \
+        if (status <= fmi2Warning) instance->state = (next);                                 \
+        return status_of(instance, status);                                                  \
     }
-    if (!isfinite(communicationStepSize) || !(communicationStepSize > 0.0)) {
-        instance_error(instance, "fmi2DoStep: the communication step size must be finite and > 0, not %g",
-                       communicationStepSize);
-        return fmi2Error;
-    }
-    return status_of(instance, inner.DoStep(instance->inner, currentCommunicationPoint, communicationStepSize,
-                                            noSetFMUStatePriorToCurrentPoint));
-}
+#define ALWAYS 1
+#define SAME instance->state
+#define VALUES(type) (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, type value[])
+#define STATUS(type) (fmi2Component c, const fmi2StatusKind s, type *value)
 
-EXPORT fmi2Status fmi2CancelStep(fmi2Component c) {
-    INSTANCE("fmi2CancelStep");
-    return status_of(instance, inner.CancelStep(instance->inner));
-}
-
-EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    INSTANCE("fmi2GetStatus");
-    return status_of(instance, inner.GetStatus(instance->inner, s, value));
-}
-
-EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
-    INSTANCE("fmi2GetRealStatus");
-    return status_of(instance, inner.GetRealStatus(instance->inner, s, value));
-}
-
-EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
-    INSTANCE("fmi2GetIntegerStatus");
-    return status_of(instance, inner.GetIntegerStatus(instance->inner, s, value));
-}
-
-EXPORT fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    INSTANCE("fmi2GetBooleanStatus");
-    return status_of(instance, inner.GetBooleanStatus(instance->inner, s, value));
-}
-
-EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    INSTANCE("fmi2GetStringStatus");
-    return status_of(instance, inner.GetStringStatus(instance->inner, s, value));
-}
+FORWARD(SetDebugLogging, (fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[]),
+        (instance->inner, loggingOn, nCategories, categories), ALWAYS, SAME)
+FORWARD(SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
+                          fmi2Boolean stopTimeDefined, fmi2Real stopTime),
+        (instance->inner, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime), ALWAYS, SAME)
+FORWARD(EnterInitializationMode, (fmi2Component c), (instance->inner), ALWAYS, S_INITIALIZATION)
+FORWARD(ExitInitializationMode, (fmi2Component c), (instance->inner), ALWAYS, S_STEP)
+FORWARD(Terminate, (fmi2Component c), (instance->inner), ALWAYS, S_TERMINATED)
+FORWARD(Reset, (fmi2Component c), (instance->inner), ALWAYS, S_INSTANTIATED)
+FORWARD(GetReal, VALUES(fmi2Real), (instance->inner, vr, nvr, value), ALWAYS, SAME)
+FORWARD(GetInteger, VALUES(fmi2Integer), (instance->inner, vr, nvr, value), ALWAYS, SAME)
+FORWARD(GetBoolean, VALUES(fmi2Boolean), (instance->inner, vr, nvr, value), ALWAYS, SAME)
+FORWARD(GetString, VALUES(fmi2String), (instance->inner, vr, nvr, value), ALWAYS, SAME)
+FORWARD(SetReal, VALUES(const fmi2Real), (instance->inner, vr, nvr, value),
+        may_set_all(instance, "fmi2SetReal", T_REAL, vr, nvr), SAME)
+FORWARD(SetInteger, VALUES(const fmi2Integer), (instance->inner, vr, nvr, value),
+        may_set_all(instance, "fmi2SetInteger", T_INTEGER, vr, nvr), SAME)
+FORWARD(SetBoolean, VALUES(const fmi2Boolean), (instance->inner, vr, nvr, value),
+        may_set_all(instance, "fmi2SetBoolean", T_BOOLEAN, vr, nvr), SAME)
+FORWARD(SetString, VALUES(const fmi2String), (instance->inner, vr, nvr, value),
+        may_set_all(instance, "fmi2SetString", T_STRING, vr, nvr), SAME)
+FORWARD(GetFMUstate, (fmi2Component c, fmi2FMUstate *state), (instance->inner, state), ALWAYS, SAME)
+FORWARD(SetFMUstate, (fmi2Component c, fmi2FMUstate state), (instance->inner, state), ALWAYS, SAME)
+FORWARD(FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), (instance->inner, state), ALWAYS, SAME)
+FORWARD(SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size), (instance->inner, state, size),
+        ALWAYS, SAME)
+FORWARD(SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size),
+        (instance->inner, state, bytes, size), ALWAYS, SAME)
+FORWARD(DeSerializeFMUstate, (fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate *state),
+        (instance->inner, bytes, size, state), ALWAYS, SAME)
+FORWARD(GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference vUnknown[], size_t nUnknown,
+                                   const fmi2ValueReference vKnown[], size_t nKnown, const fmi2Real dvKnown[],
+                                   fmi2Real dvUnknown[]),
+        (instance->inner, vUnknown, nUnknown, vKnown, nKnown, dvKnown, dvUnknown), ALWAYS, SAME)
+FORWARD(SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                  const fmi2Integer order[], const fmi2Real value[]),
+        (instance->inner, vr, nvr, order, value), ALWAYS, SAME)
+FORWARD(GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                   const fmi2Integer order[], fmi2Real value[]),
+        (instance->inner, vr, nvr, order, value), ALWAYS, SAME)
+FORWARD(DoStep, (fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                 fmi2Boolean noSetFMUStatePriorToCurrentPoint),
+        (instance->inner, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint),
+        may_step(instance, communicationStepSize), SAME)
+FORWARD(CancelStep, (fmi2Component c), (instance->inner), ALWAYS, SAME)
+FORWARD(GetStatus, STATUS(fmi2Status), (instance->inner, s, value), ALWAYS, SAME)
+FORWARD(GetRealStatus, STATUS(fmi2Real), (instance->inner, s, value), ALWAYS, SAME)
+FORWARD(GetIntegerStatus, STATUS(fmi2Integer), (instance->inner, s, value), ALWAYS, SAME)
+FORWARD(GetBooleanStatus, STATUS(fmi2Boolean), (instance->inner, s, value), ALWAYS, SAME)
+FORWARD(GetStringStatus, STATUS(fmi2String), (instance->inner, s, value), ALWAYS, SAME)
