@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -22,7 +23,7 @@ from distributed import Client
 
 from cosim.sizing.cluster import ProcessCluster
 from cosim.sizing.study import parse_study
-from cosim.sizing.sweep import run_sweep
+from cosim.sizing.sweep import HEADER, read_results, run_sweep
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -54,12 +55,18 @@ def measure(workers: int, runs: int, burn_time: float, repeat: int) -> dict:
         client.gather(client.map(_trivial, range(2000), pure=False))
         batch = time.perf_counter() - t0
         walls = []
-        for _ in range(repeat):
+        for attempt in range(repeat):
             with tempfile.TemporaryDirectory() as tmp:
                 t0 = time.perf_counter()
                 summary = run_sweep(study(runs, burn_time), Path(tmp) / "bench.csv", client=client, progress=False)
                 walls.append(time.perf_counter() - t0)
-            assert summary.computed == runs and summary.errors == 0
+                failed = [r for r in read_results(summary.path, HEADER) if r["status"] == "error"]
+            if summary.computed != runs or failed:
+                for row in failed:
+                    print(f"run {row['run_id']} (offset.angle_deg = {row['offset.angle_deg']}) failed: {row['error']}",
+                          file=sys.stderr)
+                sys.exit(f"error: sweep {attempt + 1} of {repeat} on {workers} worker(s): {summary.computed} of "
+                         f"{runs} runs computed, {len(failed)} failed (listed above)")
     wall = min(walls)
     return {"workers": workers, "startup_s": startup, "wall_s": wall, "walls_s": walls, "runs_per_s": runs / wall,
             "round_trip_ms": 1e3 * statistics.median(round_trips), "trivial_tasks_per_s": 2000 / batch}

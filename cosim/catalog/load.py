@@ -214,11 +214,18 @@ def _datasheet_to_si(sheet: dict) -> Datasheet:
 
 
 def read_toml(path: str | Path, what: str, error: type[Exception]) -> dict:
-    """The parsed TOML file ``path``; a missing or malformed file raises ``error`` naming ``what``."""
+    """The parsed TOML file ``path``; a missing, unreadable, non-text or malformed file raises
+    ``error`` naming ``what`` and ``path``."""
     try:
-        return tomllib.loads(Path(path).read_text())
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise error(f"{what} not found: {path}") from None
+    except IsADirectoryError:
+        raise error(f"{what} {path} is a folder; give the TOML file itself") from None
+    except UnicodeDecodeError as err:
+        raise error(f"{what} {path} is not a text file (byte {err.start} is not UTF-8); give a TOML file") from None
+    except OSError as err:
+        raise error(f"{what} {path} cannot be read ({err.strerror})") from None
     except tomllib.TOMLDecodeError as err:
         raise error(f"{what} {path} is not valid TOML: {err}") from None
 

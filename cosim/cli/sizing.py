@@ -10,6 +10,7 @@ from cosim.catalog.scenarios import CORNERS, DISTURBANCES
 from cosim.cli.common import UsageError, check_writable, json_safe, parse_numbers
 from cosim.sizing.design import METHODS
 from cosim.sizing.engines import ENGINES
+from cosim.sizing.sweep import RESULT_TIMEOUT
 
 
 def cmd_size(args) -> int:
@@ -63,16 +64,24 @@ def cmd_size(args) -> int:
 
 def cmd_sweep(args) -> int:
     from cosim.sizing.study import load_study
-    from cosim.sizing.sweep import plot_sweep, run_sweep
+    from cosim.sizing.sweep import SweepStopped, plot_sweep, run_sweep
 
     if args.scheduler is None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: a local cluster needs at least 1 worker")
+    if args.max_runs is not None and args.max_runs < 0:
+        raise UsageError(f"--max-runs {args.max_runs} must be >= 0")
+    if not args.timeout > 0:
+        raise UsageError(f"--timeout {args.timeout} s must be > 0")
     check_writable(args.out, "--out")
     check_writable(args.plots, "--plots", folder=True)
     study = load_study(args.config)
-    summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
-                        engine=args.engine, retry_failed=args.retry_failed, max_runs=args.max_runs,
-                        progress=not args.no_progress)
+    try:
+        summary = run_sweep(study, args.out, scheduler=args.scheduler, workers=args.workers,
+                            engine=args.engine, retry_failed=args.retry_failed, max_runs=args.max_runs,
+                            progress=not args.no_progress, timeout=args.timeout)
+    except SweepStopped as err:           # part-way: what finished is written
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     print(f"{summary.path}: {summary.total} runs in the study, {summary.resumed} already done, "
           f"{summary.computed} computed now ({summary.errors} errors), {summary.remaining} left")
     if args.plots:
@@ -122,6 +131,9 @@ def register(subparsers) -> None:
     sweep.add_argument("--engine", choices=ENGINES, help="override the study's engine")
     sweep.add_argument("--retry-failed", action="store_true", help="rerun runs recorded with status error")
     sweep.add_argument("--max-runs", type=int, metavar="N", help="compute at most N runs now (resume later)")
+    sweep.add_argument("--timeout", type=float, default=RESULT_TIMEOUT, metavar="S",
+                       help="stop (exit status 1, finished runs kept) when no run finishes for S seconds "
+                            f"(default {RESULT_TIMEOUT:g})")
     sweep.add_argument("--plots", metavar="DIR", help="write the study's [plot] figures from the results file")
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
     sweep.set_defaults(func=cmd_sweep)

@@ -3,7 +3,12 @@
 For tests and benchmarks of sweeps against a real scheduler: the scheduler and the workers are OS
 processes of their own on 127.0.0.1 with free ports, and the workers get a temporary directory
 of their own (TMPDIR and --local-directory), so nothing the client writes to its temporary
-directory is visible to them. Stopped (process group terminated, then killed) on exit.
+directory is visible to them, and a cache of their own (``TVC_COSIM_CACHE``). Stopped (process
+group terminated, then killed) on exit. On Linux each process is also started with the parent
+death signal SIGKILL (``prctl(PR_SET_PDEATHSIG)``, set before ``dask`` runs; the worker processes of
+``dask worker`` exit with it, their parent), so none outlives this process however it ends (SIGTERM,
+SIGINT, SIGKILL). The kernel sends it when the *thread* that started the cluster ends: start it
+from the thread that keeps it.
 """
 
 from __future__ import annotations
@@ -19,6 +24,19 @@ import time
 from pathlib import Path
 
 from cosim.physics.errors import CosimError
+from cosim.tools.cache import CACHE_VARIABLE
+
+#: Run ``python -m dask ...`` with SIGKILL as the parent death signal; argv[1] is the parent's pid
+#: (checked after the prctl call: a parent gone before it would send no signal).
+_LAUNCH = """\
+import ctypes, os, runpy, signal, sys
+if sys.platform.startswith("linux"):
+    ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+    if os.getppid() != int(sys.argv[1]):
+        os._exit(1)
+sys.argv = ["dask", *sys.argv[2:]]
+runpy.run_module("dask", run_name="__main__", alter_sys=True)
+"""
 
 
 class ClusterError(CosimError, RuntimeError):
@@ -47,7 +65,8 @@ class ProcessCluster:
 
     def _start(self, name: str, args: list[str], env: dict[str, str]) -> None:
         with open(Path(self._logs.name) / f"{name}.log", "wb") as log:     # the child keeps its own handle
-            self.processes.append(subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=log,
+            self.processes.append(subprocess.Popen([sys.executable, "-c", _LAUNCH, str(os.getpid()), *args],
+                                                   stdout=log,
                                                    stderr=subprocess.STDOUT, env=env, start_new_session=True))
 
     def _output(self) -> str:
@@ -58,7 +77,7 @@ class ProcessCluster:
         from distributed import Client
         port = self.address.rsplit(":", 1)[1]
         self._start("scheduler", ["scheduler", "--host", "127.0.0.1", "--port", port, "--no-dashboard"], self.env)
-        worker_env = {**self.env, "TMPDIR": str(self.worker_dir)}
+        worker_env = {**self.env, "TMPDIR": str(self.worker_dir), CACHE_VARIABLE: str(self.worker_dir / "cache")}
         self._start("workers", ["worker", self.address, "--nworkers", str(self.n_workers), "--nthreads", "1",
                                 "--host", "127.0.0.1", "--no-dashboard", "--local-directory", str(self.worker_dir)],
                     worker_env)

@@ -2,7 +2,8 @@
 
 A study is a TOML file (schema in docs/sizing.md)::
 
-    [study]   name, engine ("reference" | "cosim"), seed, samples, catalog (optional path)
+    [study]   name, engine ("reference" | "cosim"), seed, samples, catalog (optional path),
+              run_limit (most runs, default RUN_LIMIT)
     [fixed]   parameter = value                      (every run)
     [grid]    parameter = [value, ...]               (full factorial)
     [random]  parameter = {dist = "uniform", low =, high =} | {dist = "normal", mean =, std =}
@@ -70,7 +71,9 @@ PARAMETERS: dict[str, tuple[object, tuple[str, ...] | None]] = {
     **{f"spacecraft.{name}": (None, None) for name in SPACECRAFT_FIELDS},  # None: the paper's value
 }
 SECTIONS = {"study", "fixed", "grid", "random", "plot"}
-STUDY_KEYS = {"name", "engine", "seed", "samples", "catalog"}
+STUDY_KEYS = {"name", "engine", "seed", "samples", "catalog", "run_limit"}
+#: Most runs a study may have unless its [study] run_limit says more (counted before any work).
+RUN_LIMIT = 100_000
 RESULT_COLUMNS = (
     "run_id", "status", "error", "verdict", "failing", "unchecked", "reasons",
     *(f"margin_{c}" for c in CHECKS), "saturation_s",
@@ -166,17 +169,28 @@ def _unknown(name: str) -> str:
 def parse_study(data: dict, source: str = "<study>") -> Study:
     """Validate a parsed study TOML; raises SweepError listing every problem with its place."""
     problems = [f"unknown section [{s}] (known: {', '.join(sorted(SECTIONS))})" for s in data if s not in SECTIONS]
+    problems += [f"[{s}] must be a table (key = value lines), got {data[s]!r}"
+                 for s in sorted(SECTIONS) if s in data and not isinstance(data[s], dict)]
+    if problems:            # nothing below can be checked without the tables
+        raise SweepError(f"{source}: " + "; ".join(problems))
     head = data.get("study", {})
     problems += [f"[study]: unknown key {k!r} (known: {', '.join(sorted(STUDY_KEYS))})"
                  for k in head if k not in STUDY_KEYS]
     name, engine = head.get("name", Path(source).stem), head.get("engine", "reference")
-    seed, samples = head.get("seed", 0), head.get("samples", 1)
+    seed, samples, run_limit = head.get("seed", 0), head.get("samples", 1), head.get("run_limit", RUN_LIMIT)
     if engine not in ENGINES:
         problems.append(f"[study]: engine = {engine!r} is not one of {', '.join(ENGINES)}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         problems.append(f"[study]: seed = {seed!r} must be an integer >= 0")
     if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
         problems.append(f"[study]: samples = {samples!r} must be an integer >= 1")
+    if not isinstance(run_limit, int) or isinstance(run_limit, bool) or run_limit < 1:
+        problems.append(f"[study]: run_limit = {run_limit!r} must be an integer >= 1")
+    if not isinstance(name, str) or not name.strip() or "/" in name or name in (".", ".."):
+        problems.append(f"[study]: name = {name!r} must be a plain file name (it names the results file)")
+    if not isinstance(head.get("catalog", ""), str):
+        problems.append(f"[study]: catalog = {head['catalog']!r} must be a path (text)")
+        raise SweepError(f"{source}: " + "; ".join(problems))
     catalog_path = Path(head.get("catalog", CATALOG_PATH))
     if not catalog_path.is_absolute() and source != "<study>":
         catalog_path = Path(source).parent / catalog_path
@@ -205,7 +219,7 @@ def parse_study(data: dict, source: str = "<study>") -> Study:
                     problems.append(f"{where}: {pname} lists a value twice")
             else:
                 problems += _check_distribution(pname, value, where, catalog)
-    if samples > 1 and not random:
+    if isinstance(samples, int) and samples > 1 and not random:
         problems.append("[study]: samples > 1 needs a [random] section (the draws would all be equal)")
     kinds = set(grid.get("offset.kind", [])) | set(random.get("offset.kind", {}).get("values", []))
     kinds |= {fixed["offset.kind"]} if "offset.kind" in fixed else set()
@@ -216,10 +230,15 @@ def parse_study(data: dict, source: str = "<study>") -> Study:
     for key in plot:
         if key not in ("x", "group", "metrics"):
             problems.append(f"[plot]: unknown key {key!r} (known: x, group, metrics)")
-    for pname in [plot.get("x")] * ("x" in plot) + list(plot.get("group", [])):
+    x, group, metrics = plot.get("x", ""), plot.get("group", []), plot.get("metrics", [])
+    if not isinstance(x, str) or not _texts(group) or not _texts(metrics):
+        problems.append(f"[plot]: x must be a name, group and metrics lists of names; got x = {x!r}, "
+                        f"group = {group!r}, metrics = {metrics!r}")
+        x, group, metrics = "", [], []
+    for pname in [x] * ("x" in plot) + group:
         if pname not in PARAMETERS:
             problems.append(f"[plot]: {_unknown(pname)}")
-    for metric in plot.get("metrics", []):
+    for metric in metrics:
         if metric not in RESULT_COLUMNS:
             problems.append(f"[plot]: unknown metric {metric!r} (a result column: "
                             f"{', '.join(c for c in RESULT_COLUMNS if c not in ('run_id', 'status', 'error'))})")
@@ -227,12 +246,22 @@ def parse_study(data: dict, source: str = "<study>") -> Study:
         problems.append("[plot]: needs x and metrics")
     if problems:
         raise SweepError(f"{source}: " + "; ".join(problems))
+    count = math.prod(len(values) for values in grid.values()) * samples
+    if count > run_limit:
+        factors = " x ".join([*(f"{len(values)} {pname}" for pname, values in grid.items()), f"{samples} samples"])
+        raise SweepError(f"{source}: the study has {count:,} runs ({factors}), more than the limit of "
+                         f"{run_limit:,}; shrink [grid] or samples, or raise the limit with run_limit = {count} "
+                         "in [study]")
     study = Study(name, engine, seed, samples, catalog_path, fixed, grid, random, plot, source,
                   varied=list(grid) + sorted(random))
     ids = [r["run_id"] for r in study.runs()]
     if len(set(ids)) < len(ids):
         raise SweepError(f"{source}: two runs have the same parameters")
     return study
+
+
+def _texts(value) -> bool:
+    return isinstance(value, list) and all(isinstance(item, str) for item in value)
 
 
 def _check_distribution(name: str, spec, where: str, catalog: dict) -> list[str]:

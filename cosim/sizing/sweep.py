@@ -4,8 +4,11 @@ Each run is keyed by ``run_id`` (``study.run_id``); results are appended one row
 (flushed at once), so an interrupted sweep resumes where it stopped. Runs recorded with status
 "error" are kept, and only rerun with ``retry_failed``. After each sweep the whole CSV is also
 written as Parquet (typed columns). Workers need ``cosim`` importable, nothing else: the catalog
-and, for the cosim engine, the FMUs are sent to them as bytes (``payload``, scattered once to
-every worker) and written into each worker's own temporary directory (``materialized``).
+and, for the cosim engine, the FMUs are sent to them as bytes (``payload``, the result of one task
+of the sweep that every run depends on) and written, checked by hash, into each host's private
+per-user cache (``materialized``). No wait on the cluster is unbounded: connecting is bounded by
+``SCHEDULER_TIMEOUT``, and the sweep stops (``SweepStopped``) when no run finishes for its
+``timeout``.
 """
 
 from __future__ import annotations
@@ -15,18 +18,22 @@ import hashlib
 import logging
 import math
 import os
+import re
+import secrets
 import sys
-import tempfile
 import time
 import traceback
+from concurrent.futures import CancelledError
 from dataclasses import dataclass
 from pathlib import Path
 
 from cosim.catalog.load import CATALOG_PATH
+from cosim.physics.errors import CosimError
 from cosim.sizing.assessment import assess
 from cosim.sizing.cases import check
 from cosim.sizing.engines import ENGINES, fmu_dir, run
 from cosim.sizing.study import PARAMETERS, RESULT_COLUMNS, Study, SweepError, conditions_for, scenario_for
+from cosim.tools.cache import private_dir, publish
 
 
 def _one_line(text: str) -> str:
@@ -45,24 +52,36 @@ def payload(catalog: str | Path, fmus: str | Path | None = None) -> dict[str, by
     return files
 
 
-def materialized(files: dict[str, bytes], root: str | Path | None = None) -> Path:
-    """A folder holding ``files`` under ``root`` (default: this process's temporary directory),
-    named by their content hash, so each worker writes a payload once and reuses it."""
-    digest = hashlib.sha256()
-    for name in sorted(files):
-        digest.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
-    target = Path(root or tempfile.gettempdir()) / f"tvc-cosim-payload-{digest.hexdigest()[:16]}"
-    if not target.is_dir():
-        staging = Path(tempfile.mkdtemp(prefix=target.name + "-", dir=target.parent))
-        for name, data in files.items():
-            (staging / name).write_bytes(data)
-        try:
-            os.rename(staging, target)           # atomic: a concurrent worker process may have won
-        except OSError:
-            for path in staging.iterdir():
-                path.unlink()
-            staging.rmdir()
-    return target
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def _holds(path: Path, digest: str) -> bool:
+    """True if the file ``path`` exists and its bytes hash to ``digest``."""
+    try:
+        return _sha256(path.read_bytes()) == digest
+    except OSError:
+        return False
+
+
+def materialized(files: dict[str, bytes]) -> Path:
+    """A folder of the private per-user cache (``cosim.tools.cache.private_dir``) holding ``files``,
+    named by their content hash, so each host writes a payload once and reuses it. Every file is
+    checked against the hash of its shipped bytes before use and rewritten (write, then rename)
+    when it differs or is missing."""
+    hashes = {name: _sha256(data) for name, data in files.items()}
+    digest = hashlib.sha256("".join(f"{name}\0{hashes[name]}\0" for name in sorted(files)).encode())
+    folder = private_dir("payload", digest.hexdigest()[:16])
+    for name, data in files.items():
+        target = folder / name
+        if not _holds(target, hashes[name]):
+            publish(target, lambda partial, data=data: partial.write_bytes(data))
+    return folder
+
+
+def _payload(files: dict[str, bytes]) -> dict[str, bytes]:
+    """The payload task: its result, held by one worker, is fetched by the others as a dependency."""
+    return files
 
 
 def run_shipped(params: dict, files: dict[str, bytes]) -> dict:
@@ -113,12 +132,37 @@ class SweepSummary:
 
 #: CSV header: the result columns, then every parameter and the engine.
 HEADER = [*RESULT_COLUMNS, *PARAMETERS, "engine"]
+#: Columns that hold text; every other column is a float64 (empty cells null).
+TEXT_COLUMNS = {"run_id", "status", "error", "verdict", "failing", "unchecked", "reasons", "engine",
+                *(name for name, (_, choices) in PARAMETERS.items() if choices is not None)}
+RUN_ID = re.compile(r"[0-9a-f]{16}")
+
+
+def _row_problem(row: dict) -> str | None:
+    """Why a parsed results row cannot be trusted, or None."""
+    if None in row or None in row.values():
+        return f"{len(row) - (None in row)} of {len(HEADER)} fields" if None not in row else \
+            f"more than {len(HEADER)} fields"
+    if not RUN_ID.fullmatch(row["run_id"]):
+        return f"run_id {row['run_id']!r} is not 16 hex digits"
+    if row["status"] not in ("ok", "error"):
+        return f"status {row['status']!r} is neither ok nor error"
+    for name in HEADER:
+        if name not in TEXT_COLUMNS and row[name] not in ("", "None"):
+            try:
+                float(row[name])
+            except ValueError:
+                return f"{name} = {row[name]!r} is not a number"
+    return None
 
 
 def read_results(path: Path, header: list[str]) -> list[dict]:
-    """Rows of an existing results file; a torn last line (interrupted write) is cut off.
+    """Rows of an existing results file; a torn last line (an interrupted write: no newline at the
+    end of the file) is cut off, the only repair made.
 
-    Raises SweepError if the file's header is not ``header`` (another study's file).
+    Raises SweepError if the file's header is not ``header`` (another study's file), or naming the
+    line of the first row that is damaged (a field missing or extra, a run_id or status or number
+    that does not parse, a run listed twice): such a file is refused, never half trusted.
     """
     if not path.exists() or path.stat().st_size == 0:
         return []
@@ -126,12 +170,27 @@ def read_results(path: Path, header: list[str]) -> list[dict]:
     if not data.endswith(b"\n"):
         with open(path, "r+b") as f:
             f.truncate(data.rfind(b"\n") + 1)
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames != header:
-            raise SweepError(f"{path}: its columns are not this study's; "
-                             "write to another results file or remove this one")
-        return list(reader)
+    damaged = (f"{path} is damaged at line {{}}: {{}}; remove that line (its run is computed again) "
+               "or write to another results file")
+    rows, lines = [], {}
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(f)
+            if reader.fieldnames != header:
+                raise SweepError(f"{path}: its columns are not this study's; "
+                                 "write to another results file or remove this one")
+            for row in reader:
+                problem = _row_problem(row)
+                if problem is None and row["run_id"] in lines:
+                    problem = f"run {row['run_id']} is also on line {lines[row['run_id']]}"
+                if problem:
+                    raise SweepError(damaged.format(reader.line_num, problem))
+                lines[row["run_id"]] = reader.line_num
+                rows.append(row)
+    except (csv.Error, UnicodeDecodeError) as err:
+        line = reader.line_num + 1 if "reader" in locals() else 1
+        raise SweepError(damaged.format(line, f"not CSV text ({err})")) from None
+    return rows
 
 
 def _write_rows(path: Path, header: list[str], rows: list[dict]) -> None:
@@ -145,6 +204,12 @@ def _write_rows(path: Path, header: list[str], rows: list[dict]) -> None:
 
 #: [s] how long a sweep tries to reach a given scheduler
 SCHEDULER_TIMEOUT = 10.0
+#: [s] default of how long a sweep waits for the next run to finish before it stops
+RESULT_TIMEOUT = 600.0
+
+
+class SweepStopped(CosimError, RuntimeError):
+    """The cluster stopped answering or cancelled runs part-way; the rows finished so far are written."""
 
 
 def _client(scheduler: str | None, workers: int):
@@ -152,6 +217,9 @@ def _client(scheduler: str | None, workers: int):
     if scheduler:
         try:
             return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
+        except (ValueError, TypeError) as err:
+            raise SweepError(f"--scheduler {scheduler!r} is not a dask scheduler address ({err}); "
+                             "give one like tcp://host:8786") from None
         except (OSError, TimeoutError) as err:
             raise SweepError(f"cannot reach the dask scheduler at {scheduler!r} within {SCHEDULER_TIMEOUT:g} s "
                              f"({type(err).__name__}: {err}); is it running, and is the address right?") from None
@@ -159,12 +227,29 @@ def _client(scheduler: str | None, workers: int):
         raise SweepError(f"workers = {workers}: a local cluster needs at least 1 worker process")
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            dashboard_address=":0", silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    return Client(cluster, timeout=SCHEDULER_TIMEOUT), cluster
+
+
+def _completed(futures, timeout: float):
+    """The futures as they finish; TimeoutError when none finishes for ``timeout`` seconds."""
+    from distributed import as_completed
+
+    pending = as_completed(futures)
+    last = time.monotonic()
+    while not pending.is_empty():
+        if pending.has_ready():
+            last = time.monotonic()
+            yield next(pending)
+        elif time.monotonic() - last > timeout:
+            raise TimeoutError
+        else:
+            time.sleep(0.05)
 
 
 def run_sweep(study: Study, out: str | Path | None = None, client=None, scheduler: str | None = None,
               workers: int = 2, engine: str | None = None, retry_failed: bool = False,
-              max_runs: int | None = None, progress: bool = True, fmus: str | Path | None = None) -> SweepSummary:
+              max_runs: int | None = None, progress: bool = True, fmus: str | Path | None = None,
+              timeout: float = RESULT_TIMEOUT) -> SweepSummary:
     """Run the study's missing runs on dask and append one CSV row per finished run.
 
     ``client``: an existing dask Client; else one on ``scheduler`` (address), else a LocalCluster
@@ -172,15 +257,20 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
     ``<name>.csv``) are skipped; those with status "error" are rerun (their rows replaced) only with
     ``retry_failed``. ``max_runs`` caps the runs computed now. ``fmus``: the folder of the FMUs
     for the cosim engine (default: built into ``engines.FMU_CACHE``); they and the catalog are
-    sent to the workers. The whole CSV is then also written as Parquet (``parquet_path``).
+    sent to the workers as the result of one payload task of this sweep. The whole CSV is then
+    also written as Parquet (``parquet_path``).
+
+    Raises SweepStopped (after writing what finished) when no run finishes for ``timeout`` [s]
+    or the cluster cancels a run (a lost scheduler or lost data, not the run's own failure).
     """
-    from distributed import as_completed
     from tqdm import tqdm
 
     if engine is not None and engine not in ENGINES:
         raise SweepError(f"engine {engine!r} is not one of {', '.join(ENGINES)}")
     if max_runs is not None and max_runs < 0:
         raise SweepError(f"max_runs = {max_runs} must be >= 0")
+    if not timeout > 0:
+        raise SweepError(f"timeout = {timeout} s must be > 0")
     path = Path(out or f"{study.name}.csv")
     header = HEADER
     runs = study.runs(engine)
@@ -201,9 +291,13 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
         own_client, cluster = (client, None) if client is not None else _client(scheduler, workers)
         new_file = not path.exists() or path.stat().st_size == 0
         path.parent.mkdir(parents=True, exist_ok=True)
+        # Keys unique to this sweep: a key reused from an earlier sweep on the same client is
+        # released by that sweep's futures after this one submitted it ("lost dependencies").
+        token = secrets.token_hex(4)
         try:
-            shipped = own_client.scatter(payload(study.catalog, fmus), broadcast=True)
-            futures = {own_client.submit(run_shipped, r, shipped, key=f"tvc-run-{r['run_id']}",
+            shipped = own_client.submit(_payload, payload(study.catalog, fmus), key=f"tvc-payload-{token}",
+                                        pure=False)
+            futures = {own_client.submit(run_shipped, r, shipped, key=f"tvc-run-{r['run_id']}-{token}",
                                          pure=False): r for r in todo}
             with open(path, "a", newline="") as f, \
                     tqdm(total=len(runs), initial=resumed, desc=study.name, unit="run", disable=not progress,
@@ -212,25 +306,40 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
                 if new_file:
                     writer.writeheader()
                 bar.set_postfix(resumed=resumed, errors=0)
-                for future in as_completed(futures):
-                    try:
-                        row = future.result()
-                    except Exception as err:  # noqa: BLE001 - e.g. a worker died: record it
-                        row = {**futures[future], "status": "error", "verdict": "fail", "failing": "error",
-                               "error": _one_line(f"{type(err).__name__}: {err}")}
-                    writer.writerow(row)
-                    f.flush()
-                    os.fsync(f.fileno())
-                    computed += 1
-                    errors += row["status"] == "error"
-                    bar.update(1)
-                    bar.set_postfix(resumed=resumed, errors=errors)
+                where = own_client.scheduler.address
+                try:
+                    for future in _completed(futures, timeout):
+                        try:
+                            row = future.result()
+                        except CancelledError as err:
+                            raise SweepStopped(
+                                f"the cluster cancelled run {futures[future]['run_id']} ({err}) after {computed} of "
+                                f"{len(todo)} runs, written to {path}; check the scheduler {where} and its "
+                                "workers, then rerun to resume") from None
+                        except Exception as err:  # noqa: BLE001 - e.g. the run killed its worker: record it
+                            row = {**futures[future], "status": "error", "verdict": "fail", "failing": "error",
+                                   "error": _one_line(f"{type(err).__name__}: {err}")}
+                        writer.writerow(row)
+                        f.flush()
+                        os.fsync(f.fileno())
+                        computed += 1
+                        errors += row["status"] == "error"
+                        bar.update(1)
+                        bar.set_postfix(resumed=resumed, errors=errors)
+                except TimeoutError:
+                    raise SweepStopped(
+                        f"no run finished within {timeout:g} s ({computed} of {len(todo)} runs done, written to "
+                        f"{path}); check that the scheduler {where} answers, that its workers are alive (their "
+                        f"logs), and the load of the machines (here {os.getloadavg()[0]:.1f}); raise the wait "
+                        "with --timeout; rerun to resume") from None
         finally:
             if client is None:
                 own_client.close()
                 if cluster is not None:
                     cluster.close()
-    if path.exists():
+            if path.exists():
+                write_parquet(path, parquet_path(path))
+    elif path.exists():
         write_parquet(path, parquet_path(path))
     return SweepSummary(path, len(runs), resumed, computed, errors, len(pending) - computed)
 
@@ -238,11 +347,6 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
 def parquet_path(csv_path: str | Path) -> Path:
     """The Parquet copy of a results file: same name, suffix .parquet."""
     return Path(csv_path).with_suffix(".parquet")
-
-
-#: Columns that hold text; every other column is a float64 (empty cells null).
-TEXT_COLUMNS = {"run_id", "status", "error", "verdict", "failing", "unchecked", "reasons", "engine",
-                *(name for name, (_, choices) in PARAMETERS.items() if choices is not None)}
 
 
 def write_parquet(csv_path: str | Path, out: str | Path) -> Path:

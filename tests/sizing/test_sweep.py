@@ -6,6 +6,7 @@ from cosim.cli import main
 from cosim.sizing.cluster import ProcessCluster
 from cosim.sizing.study import STUDIES_DIR, SweepError, load_study, parse_study
 from cosim.sizing.sweep import HEADER, materialized, parquet_path, payload, run_sweep
+from cosim.tools.cache import CACHE_VARIABLE
 from tests import REPO
 
 SMALL = """
@@ -69,13 +70,28 @@ def test_resume_computes_only_the_missing_runs(tmp_path, client):
     with open(out, "a") as f:                                                    # a torn last write
         f.write("deadbeef,ok,,pa")
     second = run_sweep(study, out, client=client, progress=False)
-    assert (second.resumed, second.computed, second.remaining) == (1, 3, 0)
+    assert (second.resumed, second.computed, second.remaining, second.errors) == (1, 3, 0, 0)
     third = run_sweep(study, out, client=client, progress=False)
     assert third.computed == 0 and third.resumed == 4
-    ids = [r["run_id"] for r in _rows(out)]
-    assert len(ids) == len(set(ids)) == 4
+    rows = _rows(out)
+    ids = [r["run_id"] for r in rows]
+    assert len(ids) == len(set(ids)) == 4 and all(r["status"] == "ok" for r in rows), rows
     import pyarrow.parquet as pq
     assert sorted(pq.read_table(parquet_path(out)).column("run_id").to_pylist()) == sorted(ids)
+
+
+@pytest.mark.integration
+def test_sweeps_back_to_back_on_one_client_all_run(tmp_path, client):
+    """Each sweep ships its payload under a key of its own: with one key for every sweep (the
+    catalog's file name, as the former scatter of the payload dict gave), the futures of the sweep
+    before released it after the next sweep had sent it, and every run of the second sweep ended
+    "cancelled for reason: lost dependencies" (or the scatter's broadcast waited for good)."""
+    study = _study(tmp_path)
+    for attempt in range(3):
+        out = tmp_path / f"again{attempt}.csv"
+        summary = run_sweep(study, out, client=client, progress=False)
+        rows = _rows(out)
+        assert (summary.computed, summary.errors) == (4, 0) and all(r["status"] == "ok" for r in rows), rows
 
 
 @pytest.mark.integration
@@ -141,19 +157,31 @@ def test_sweep_cli_with_local_cluster(tmp_path, capsys):
     assert len(_rows(out)) == 2 and (tmp_path / "small.png").exists()
 
 
-def test_payload_is_written_once_per_content(tmp_path):
+def test_payload_is_written_once_per_content_into_the_private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "cache"))
     fmus = tmp_path / "fmus"
     fmus.mkdir()
     (fmus / "a.fmu").write_bytes(b"zip bytes")
     (fmus / "notes.txt").write_text("not shipped")
     files = payload(STUDIES_DIR.parent.parent / "catalog" / "motors.toml", fmus)
     assert sorted(files) == ["a.fmu", "motors.toml"]
-    (tmp_path / "worker").mkdir()
-    first = materialized(files, tmp_path / "worker")
-    assert (first / "a.fmu").read_bytes() == b"zip bytes"
-    assert materialized(files, tmp_path / "worker") == first                   # reused
-    other = materialized({**files, "a.fmu": b"other"}, tmp_path / "worker")
+    first = materialized(files)
+    assert first.parent == tmp_path / "cache" / "payload" and (first / "a.fmu").read_bytes() == b"zip bytes"
+    assert first.stat().st_mode & 0o777 == 0o700
+    written = (first / "a.fmu").stat().st_mtime_ns
+    assert materialized(files) == first and (first / "a.fmu").stat().st_mtime_ns == written     # reused
+    other = materialized({**files, "a.fmu": b"other"})
     assert other != first and (other / "a.fmu").read_bytes() == b"other"
+
+
+def test_a_damaged_payload_file_is_rewritten_before_use(tmp_path, monkeypatch):
+    monkeypatch.setenv(CACHE_VARIABLE, str(tmp_path / "cache"))
+    files = {"motors.toml": b"catalog bytes", "a.fmu": b"zip bytes"}
+    folder = materialized(files)
+    (folder / "a.fmu").write_bytes(b"zip by")                  # truncated, e.g. by a full disk
+    (folder / "motors.toml").unlink()
+    assert materialized(files) == folder
+    assert (folder / "a.fmu").read_bytes() == b"zip bytes" and (folder / "motors.toml").read_bytes() == b"catalog bytes"
 
 
 def _worker_view(fmu_names):
@@ -179,6 +207,11 @@ def test_cosim_sweep_ships_the_fmus_to_workers_without_a_shared_temp_dir(tmp_pat
     rows = _rows(out)
     assert summary.errors == 0 and [r["status"] for r in rows] == ["ok", "ok"], rows
     assert all(r["engine"] == "cosim" and float(r["I_em_max_A"]) > 0 for r in rows)
-    shipped = client.run(lambda: sorted(str(p) for p in __import__("pathlib").Path(
-        __import__("tempfile").gettempdir()).glob("tvc-cosim-payload-*/spacecraft.fmu")))
+    shipped = client.run(_shipped_fmus)
     assert all(paths and paths[0].startswith(worker_tmp) for paths in shipped.values())
+
+
+def _shipped_fmus():
+    """On a worker: the spacecraft FMUs of the payloads in its private cache."""
+    from cosim.tools.cache import private_dir
+    return sorted(str(p) for p in private_dir("payload").glob("*/spacecraft.fmu"))
