@@ -35,6 +35,9 @@ class StepRecord(NamedTuple):
     rejected: int        # steps rejected by the error test
 
 
+# An overflow is an infinite error (the step is rejected) and a non-finite derivative is reported:
+# neither may print a numpy warning into the host's stderr.
+@np.errstate(over="ignore", invalid="ignore")
 def integrate_controlled(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray, t_end: float,
                          first_step: float, rtol: float, atol: float, max_step: float,
                          *args: Any) -> StepRecord:
