@@ -140,9 +140,11 @@ RUN_ID = re.compile(r"[0-9a-f]{16}")
 
 def _row_problem(row: dict) -> str | None:
     """Why a parsed results row cannot be trusted, or None."""
-    if None in row or None in row.values():
-        return f"{len(row) - (None in row)} of {len(HEADER)} fields" if None not in row else \
-            f"more than {len(HEADER)} fields"
+    if None in row:                                 # DictReader's key of the fields beyond the header
+        return f"more than {len(HEADER)} fields"
+    missing = sum(value is None for value in row.values())
+    if missing:
+        return f"{len(HEADER) - missing} of {len(HEADER)} fields"
     if not RUN_ID.fullmatch(row["run_id"]):
         return f"run_id {row['run_id']!r} is not 16 hex digits"
     if row["status"] not in ("ok", "error"):
