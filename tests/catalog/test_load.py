@@ -76,6 +76,16 @@ def test_missing_file_and_unknown_motor(tmp_path):
         load_motor("X")
 
 
+def test_a_folder_a_binary_or_an_unreadable_file_is_a_catalog_error(tmp_path):
+    (tmp_path / "binary.toml").write_bytes(bytes(range(256)))
+    with pytest.raises(CatalogError, match=r"binary.toml is not a text file \(byte 128 is not UTF-8\)"):
+        load_catalog(tmp_path / "binary.toml")
+    with pytest.raises(CatalogError, match="is a folder; give the TOML file itself"):
+        load_catalog(tmp_path)
+    with pytest.raises(CatalogError, match="cannot be read"):
+        load_catalog(tmp_path / "binary.toml" / "below_a_file.toml")
+
+
 def test_datasheet_values_carry_their_provenance():
     from cosim.catalog.load import load_datasheets
     sheet = load_datasheets()["FAULHABER_3890_CR"]
