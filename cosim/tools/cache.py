@@ -122,7 +122,8 @@ def file_lock(path: Path) -> Iterator[None]:
 
 def compile_library(source: Path, cflags, libs=(), timeout: float = 120.0) -> Path:
     """``source`` compiled by gcc into a shared library in ``private_dir("native")``, named by the
-    sha256 of the source, the flags and gcc's version, and checked against the hash of its bytes
+    sha256 of the preprocessed source (so every header it includes counts), the flags and gcc's
+    version, and checked against the hash of its bytes
     recorded beside it (a library that does not match, e.g. truncated, is rebuilt).
 
     Raises
@@ -138,10 +139,12 @@ def compile_library(source: Path, cflags, libs=(), timeout: float = 120.0) -> Pa
     version = run_compiler([compiler, "--version"], timeout)
     if version.returncode != 0:
         raise CacheError(f"{compiler} --version failed (exit code {version.returncode}): {version.stderr.strip()}")
-    try:
-        digest = hashlib.sha256(source.read_bytes())
-    except OSError as err:
-        raise CacheError(f"cannot read {source}: {err.strerror}") from None
+    if not source.is_file():
+        raise CacheError(f"cannot read {source}: no such file")
+    preprocessed = run_compiler([compiler, *cflags, "-E", str(source)], timeout)   # every header it includes
+    if preprocessed.returncode != 0:
+        raise CacheError(f"compiling {source} failed (exit code {preprocessed.returncode}):\n{preprocessed.stderr}")
+    digest = hashlib.sha256(preprocessed.stdout.encode())
     digest.update("\0".join((*cflags, *libs, version.stdout)).encode())
     folder = private_dir("native")
     target = folder / f"{source.stem}-{digest.hexdigest()[:16]}.so"

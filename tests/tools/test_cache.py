@@ -145,6 +145,18 @@ def running(pid: int) -> bool:
         return False
 
 
+def test_a_changed_header_makes_a_new_library(cache, tmp_path):
+    """The library is named by the preprocessed source: a header it includes counts too."""
+    (tmp_path / "answer.h").write_text("#define ANSWER 42\n")
+    source = tmp_path / "with_header.c"
+    source.write_text('#include "answer.h"\nint tvc_answer(void) { return ANSWER; }\n')
+    flags = (*FLAGS, f"-I{tmp_path}")
+    first = compile_library(source, flags)
+    (tmp_path / "answer.h").write_text("#define ANSWER 43\n")
+    second = compile_library(source, flags)
+    assert first != second and answer(second) == 43
+
+
 def test_a_hanging_gcc_times_out_and_is_killed(cache, source, tmp_path, monkeypatch):
     pid_file = tmp_path / "sleep.pid"
     bin_dir = fake_gcc(tmp_path / "bin", f"sleep 1000 & echo $! > {pid_file}; wait")
