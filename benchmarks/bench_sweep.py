@@ -19,13 +19,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from distributed import Client
+from distributed import Client, wait
 
 from cosim.sizing.cluster import ProcessCluster
 from cosim.sizing.study import parse_study
 from cosim.sizing.sweep import HEADER, read_results, run_sweep
 
 REPO = Path(__file__).resolve().parents[1]
+TIMEOUT = 120.0     # [s] the longest wait for the cluster (start-up, a trivial task, the batch)
 
 
 def _trivial(x):
@@ -43,17 +44,19 @@ def measure(workers: int, runs: int, burn_time: float, repeat: int) -> dict:
     trivial-task throughput [tasks/s] on a scheduler and ``workers`` worker processes."""
     start = time.perf_counter()
     with ProcessCluster(workers, env={"PYTHONPATH": str(REPO)}) as address, Client(address) as client:
-        client.wait_for_workers(workers)
+        client.wait_for_workers(workers, timeout=TIMEOUT)
         startup = time.perf_counter() - start
         client.run(lambda: __import__("cosim.sizing.sweep"))          # imports done in every worker
         round_trips = []
         for i in range(100):
             t0 = time.perf_counter()
-            client.submit(_trivial, i, pure=False).result()
+            client.submit(_trivial, i, pure=False).result(timeout=TIMEOUT)
             round_trips.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        client.gather(client.map(_trivial, range(2000), pure=False))
-        batch = time.perf_counter() - t0
+        batch = client.map(_trivial, range(2000), pure=False)
+        wait(batch, timeout=TIMEOUT)
+        client.gather(batch)
+        batch_s = time.perf_counter() - t0
         walls = []
         for attempt in range(repeat):
             with tempfile.TemporaryDirectory() as tmp:
@@ -69,7 +72,7 @@ def measure(workers: int, runs: int, burn_time: float, repeat: int) -> dict:
                          f"{runs} runs computed, {len(failed)} failed (listed above)")
     wall = min(walls)
     return {"workers": workers, "startup_s": startup, "wall_s": wall, "walls_s": walls, "runs_per_s": runs / wall,
-            "round_trip_ms": 1e3 * statistics.median(round_trips), "trivial_tasks_per_s": 2000 / batch}
+            "round_trip_ms": 1e3 * statistics.median(round_trips), "trivial_tasks_per_s": 2000 / batch_s}
 
 
 def main() -> None:

@@ -175,9 +175,9 @@ def read_results(path: Path, header: list[str]) -> list[dict]:
     damaged = (f"{path} is damaged at line {{}}: {{}}; remove that line (its run is computed again) "
                "or write to another results file")
     rows, lines = [], {}
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            reader = csv.DictReader(f)
+    with open(path, newline="", encoding="utf-8") as f:
+        reader = csv.DictReader(f)
+        try:
             if reader.fieldnames != header:
                 raise SweepError(f"{path}: its columns are not this study's; "
                                  "write to another results file or remove this one")
@@ -189,9 +189,8 @@ def read_results(path: Path, header: list[str]) -> list[dict]:
                     raise SweepError(damaged.format(reader.line_num, problem))
                 lines[row["run_id"]] = reader.line_num
                 rows.append(row)
-    except (csv.Error, UnicodeDecodeError) as err:
-        line = reader.line_num + 1 if "reader" in locals() else 1
-        raise SweepError(damaged.format(line, f"not CSV text ({err})")) from None
+        except (csv.Error, UnicodeDecodeError) as err:
+            raise SweepError(damaged.format(reader.line_num + 1, f"not CSV text ({err})")) from None
     return rows
 
 
@@ -258,7 +257,7 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
     of ``workers`` processes with one thread each. Runs already in ``out`` (default
     ``<name>.csv``) are skipped; those with status "error" are rerun (their rows replaced) only with
     ``retry_failed``. ``max_runs`` caps the runs computed now. ``fmus``: the folder of the FMUs
-    for the cosim engine (default: built into ``engines.FMU_CACHE``); they and the catalog are
+    for the cosim engine (default: built into the private cache, ``engines.fmu_dir``); they and the catalog are
     sent to the workers as the result of one payload task of this sweep. The whole CSV is then
     also written as Parquet (``parquet_path``).
 

@@ -198,7 +198,7 @@ def test_cosim_sweep_ships_the_fmus_to_workers_without_a_shared_temp_dir(tmp_pat
 
     from cosim.sizing.engines import fmu_dir
     fmus = fmu_dir(tmp_path / "fmus")                 # built here, from this checkout
-    worker_tmp = client.submit(_worker_view, [], pure=False).result()[0]
+    worker_tmp = client.submit(_worker_view, [], pure=False).result(timeout=60)[0]
     assert worker_tmp != tempfile.gettempdir() and not str(fmus).startswith(worker_tmp)
     study = _study(tmp_path, '[study]\nname = "co"\nengine = "cosim"\n[fixed]\nburn_time_s = 0.2\n'
                              '"controller.gains" = "paper"\n[grid]\noffset.angle_deg = [0, 90]\n')
