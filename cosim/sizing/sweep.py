@@ -20,7 +20,9 @@ import math
 import os
 import re
 import secrets
+import signal
 import sys
+import threading
 import time
 import traceback
 from concurrent.futures import CancelledError
@@ -226,8 +228,16 @@ def _client(scheduler: str | None, workers: int):
                              f"({type(err).__name__}: {err}); is it running, and is the address right?") from None
     if workers < 1:
         raise SweepError(f"workers = {workers}: a local cluster needs at least 1 worker process")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", silence_logs=logging.ERROR)
+    # The worker processes start with SIGINT ignored: Ctrl-C in a terminal reaches the whole process
+    # group, and this process, not each worker, then stops the sweep and closes the cluster.
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if in_main_thread else None
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.CRITICAL)
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGINT, previous)
     return Client(cluster, timeout=SCHEDULER_TIMEOUT), cluster
 
 
@@ -261,8 +271,9 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
     sent to the workers as the result of one payload task of this sweep. The whole CSV is then
     also written as Parquet (``parquet_path``).
 
-    Raises SweepStopped (after writing what finished) when no run finishes for ``timeout`` [s]
-    or the cluster cancels a run (a lost scheduler or lost data, not the run's own failure).
+    Raises SweepStopped (after writing what finished) when no run finishes for ``timeout`` [s],
+    the cluster cancels a run (a lost scheduler or lost data, not the run's own failure) or the
+    sweep is interrupted (SIGINT, Ctrl-C).
     """
     from tqdm import tqdm
 
@@ -295,6 +306,7 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
         # Keys unique to this sweep: a key reused from an earlier sweep on the same client is
         # released by that sweep's futures after this one submitted it ("lost dependencies").
         token = secrets.token_hex(4)
+        where = own_client.scheduler.address
         try:
             shipped = own_client.submit(_payload, payload(study.catalog, fmus), key=f"tvc-payload-{token}",
                                         pure=False)
@@ -307,32 +319,33 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
                 if new_file:
                     writer.writeheader()
                 bar.set_postfix(resumed=resumed, errors=0)
-                where = own_client.scheduler.address
-                try:
-                    for future in _completed(futures, timeout):
-                        try:
-                            row = future.result()
-                        except CancelledError as err:
-                            raise SweepStopped(
-                                f"the cluster cancelled run {futures[future]['run_id']} ({err}) after {computed} of "
-                                f"{len(todo)} runs, written to {path}; check the scheduler {where} and its "
-                                "workers, then rerun to resume") from None
-                        except Exception as err:  # noqa: BLE001 - e.g. the run killed its worker: record it
-                            row = {**futures[future], "status": "error", "verdict": "fail", "failing": "error",
-                                   "error": _one_line(f"{type(err).__name__}: {err}")}
-                        writer.writerow(row)
-                        f.flush()
-                        os.fsync(f.fileno())
-                        computed += 1
-                        errors += row["status"] == "error"
-                        bar.update(1)
-                        bar.set_postfix(resumed=resumed, errors=errors)
-                except TimeoutError:
-                    raise SweepStopped(
-                        f"no run finished within {timeout:g} s ({computed} of {len(todo)} runs done, written to "
-                        f"{path}); check that the scheduler {where} answers, that its workers are alive (their "
-                        f"logs), and the load of the machines (here {os.getloadavg()[0]:.1f}); raise the wait "
-                        "with --timeout; rerun to resume") from None
+                for future in _completed(futures, timeout):
+                    try:
+                        row = future.result()
+                    except CancelledError as err:
+                        raise SweepStopped(
+                            f"the cluster cancelled run {futures[future]['run_id']} ({err}) after {computed} of "
+                            f"{len(todo)} runs, written to {path}; check the scheduler {where} and its "
+                            "workers, then rerun to resume") from None
+                    except Exception as err:  # noqa: BLE001 - e.g. the run killed its worker: record it
+                        row = {**futures[future], "status": "error", "verdict": "fail", "failing": "error",
+                               "error": _one_line(f"{type(err).__name__}: {err}")}
+                    writer.writerow(row)
+                    f.flush()
+                    os.fsync(f.fileno())
+                    computed += 1
+                    errors += row["status"] == "error"
+                    bar.update(1)
+                    bar.set_postfix(resumed=resumed, errors=errors)
+        except TimeoutError:
+            raise SweepStopped(
+                f"no run finished within {timeout:g} s ({computed} of {len(todo)} runs done, written to "
+                f"{path}); check that the scheduler {where} answers, that its workers are alive (their "
+                f"logs), and the load of the machines (here {os.getloadavg()[0]:.1f}); raise the wait "
+                "with --timeout; rerun to resume") from None
+        except KeyboardInterrupt:
+            raise SweepStopped(f"interrupted after {computed} of {len(todo)} runs, written to {path}; "
+                               "rerun to resume") from None
         finally:
             if client is None:
                 own_client.close()

@@ -48,7 +48,7 @@ def _started_sweep(command: list[str], out, timeout: float = 180.0) -> tuple[sub
     """Start ``command``, wait until its sweep has opened the results file ``out``, and return it
     with every process it started by then (its descendants, dask scheduler and workers)."""
     parent = subprocess.Popen(command, cwd=out.parent, env={**os.environ, "PYTHONPATH": str(REPO)},
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + timeout
     while not out.exists():
         if parent.poll() is not None:
@@ -62,7 +62,12 @@ def _started_sweep(command: list[str], out, timeout: float = 180.0) -> tuple[sub
 
 
 def _assert_all_end(parent: subprocess.Popen, children: list[psutil.Process], signum: int) -> None:
-    parent.send_signal(signum)
+    """Send ``signum`` to the sweep (SIGINT: to its process group, as Ctrl-C in a terminal does;
+    its own session holds the sweep and what it started) and assert that all of it ends."""
+    if signum == signal.SIGINT:
+        os.killpg(parent.pid, signum)
+    else:
+        parent.send_signal(signum)
     parent.wait(timeout=60)
     deadline = time.monotonic() + 30
     while any(map(_alive, children)) and time.monotonic() < deadline:
@@ -84,11 +89,20 @@ def test_process_cluster_ends_with_its_parent(tmp_path, signum):
     _assert_all_end(parent, children, signum)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_local_cluster_of_the_cli_ends_with_it(tmp_path, signum):
+    """Ctrl-C (SIGINT) also ends the command with exit status 1 and one error line saying how
+    many runs are written; SIGTERM and SIGKILL end it as they end any process."""
     (tmp_path / "long.toml").write_text(LONG_STUDY)
     out = tmp_path / "long.csv"
     parent, children = _started_sweep([sys.executable, "-m", "cosim.cli", "sweep", "long.toml", "--out", "long.csv",
                                        "--no-progress", "--workers", "2"], out)
     assert len(children) >= 2, [p.cmdline() for p in children]           # the two worker processes
     _assert_all_end(parent, children, signum)
+    err = parent.stderr.read().decode()
+    if signum == signal.SIGINT:
+        assert parent.returncode == 1 and "Traceback" not in err, err
+        assert len(err.strip().splitlines()) == 1 and err.startswith("error: interrupted after "), err
+        assert "rerun to resume" in err
+    else:
+        assert parent.returncode == -signum
