@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 
 from cosim.catalog.load import CATALOG_PATH, ZERO_CELSIUS, load_catalog, load_datasheets
@@ -10,6 +11,7 @@ from cosim.catalog.scenarios import CORNERS, DISTURBANCES
 from cosim.cli.common import UsageError, check_writable, json_safe, parse_numbers
 from cosim.sizing.design import METHODS
 from cosim.sizing.engines import ENGINES
+from cosim.sizing.study import RANGES
 from cosim.sizing.sweep import RESULT_TIMEOUT
 
 
@@ -26,12 +28,15 @@ def cmd_size(args) -> int:
     if unknown:
         raise UsageError(f"--motors: no motor {', '.join(map(repr, unknown))} in {catalog_path}; "
                          f"known: {', '.join(catalog)}")
-    if args.burn_time is not None and not args.burn_time > 0:
-        raise UsageError(f"--burn-time {args.burn_time} s must be > 0")
+    low, high = RANGES["burn_time_s"]
+    if args.burn_time is not None and not low <= args.burn_time <= high:
+        raise UsageError(f"--burn-time {args.burn_time} s must be in [{low:g}, {high:g}] s")
+    if args.direction is not None and not math.isfinite(args.direction):
+        raise UsageError(f"--direction {args.direction} deg must be a finite angle")
     if args.current_limit is not None and not args.current_limit > 0:
         raise UsageError(f"--current-limit {args.current_limit} A must be > 0")
-    if args.ambient <= -ZERO_CELSIUS:
-        raise UsageError(f"--ambient {args.ambient} C is below absolute zero")
+    if not math.isfinite(args.ambient) or args.ambient <= -ZERO_CELSIUS:
+        raise UsageError(f"--ambient {args.ambient} C must be a finite temperature above absolute zero")
     if args.winding_limit is not None and not args.winding_limit > args.ambient:
         raise UsageError(f"--winding-limit {args.winding_limit} C must be above --ambient {args.ambient} C")
     gears = parse_numbers(args.gear, "--gear", "5,10,20")

@@ -70,6 +70,10 @@ PARAMETERS: dict[str, tuple[object, tuple[str, ...] | None]] = {
     "controller.observer_bandwidth": (_PAPER.controller.observer_bandwidth, None),  # [rad/s]
     **{f"spacecraft.{name}": (None, None) for name in SPACECRAFT_FIELDS},  # None: the paper's value
 }
+#: Bounds [low, high] of numeric parameters that a run cannot survive outside: the reference
+#: samples the burn every 5 ms (10^7 s of burn is 2*10^9 samples: the host runs out of memory) and
+#: averages over it (a burn shorter than two samples divides by zero).
+RANGES = {"burn_time_s": (0.01, 1000.0)}
 SECTIONS = {"study", "fixed", "grid", "random", "plot"}
 STUDY_KEYS = {"name", "engine", "seed", "samples", "catalog", "run_limit"}
 #: Most runs a study may have unless its [study] run_limit says more (counted before any work).
@@ -152,6 +156,9 @@ def _check_value(name: str, value, where: str, catalog: dict) -> list[str]:
     if choices is None:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             return [f"{where}: {name} = {value!r} must be a finite number"]
+        low, high = RANGES.get(name, (-math.inf, math.inf))
+        if not low <= value <= high:
+            return [f"{where}: {name} = {value!r} must be in [{low:g}, {high:g}]"]
         return []
     if not isinstance(value, str):
         return [f"{where}: {name} = {value!r} must be a string"]

@@ -31,6 +31,8 @@ FILES = {
     "catalog_folder.toml": '[study]\ncatalog = "."\n',
     "catalog_binary.toml": '[study]\ncatalog = "binary.bin"\n',
     "plot_metrics_text.toml": SMALL + '[plot]\nx = "offset.angle_deg"\nmetrics = "delta_ft_max_deg"\n',
+    "burn_too_long.toml": '[grid]\nburn_time_s = [50, 1e7]\n',
+    "burn_too_short.toml": '[fixed]\nburn_time_s = 1e-9\n',
     "binary.bin": BINARY,
 }
 SWEEP = ["sweep", "--no-progress"]
@@ -57,6 +59,13 @@ CASES = {
     "sweep: timeout 0": ([*SWEEP, "TMP/small.toml", "--timeout", "0"], "--timeout 0.0 s must be > 0"),
     "sweep: timeout nan": ([*SWEEP, "TMP/small.toml", "--timeout", "nan"], "--timeout nan s must be > 0"),
     "sweep: max-runs -1": ([*SWEEP, "TMP/small.toml", "--max-runs", "-1"], "--max-runs -1 must be >= 0"),
+    "sweep: burn of 10^7 s (memory)": ([*SWEEP, "TMP/burn_too_long.toml"],
+                                       "burn_time_s = 10000000.0 must be in [0.01, 1000]"),
+    "sweep: burn of 1 ns": ([*SWEEP, "TMP/burn_too_short.toml"], "burn_time_s = 1e-09 must be in [0.01, 1000]"),
+    "size: burn of 10^7 s (memory)": (["size", "--burn-time", "1e7"],
+                                      "--burn-time 10000000.0 s must be in [0.01, 1000] s"),
+    "size: direction nan": (["size", "--direction", "nan"], "--direction nan deg must be a finite angle"),
+    "size: ambient nan": (["size", "--ambient", "nan"], "--ambient nan C must be a finite temperature"),
     "size: catalog binary": (["size", "--catalog", "TMP/binary.bin"], "is not a text file"),
     "size: catalog a folder": (["size", "--catalog", "TMP"], "is a folder"),
     "size: gear empty": (["size", "--gear", ""], "--gear"),
