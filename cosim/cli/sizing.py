@@ -69,10 +69,10 @@ def cmd_size(args) -> int:
 
 def cmd_sweep(args) -> int:
     from cosim.sizing.study import load_study
-    from cosim.sizing.sweep import SweepStopped, plot_sweep, run_sweep
+    from cosim.sizing.sweep import SweepStopped, check_workers, plot_sweep, run_sweep
 
-    if args.scheduler is None and args.workers < 1:
-        raise UsageError(f"--workers {args.workers}: a local cluster needs at least 1 worker")
+    if args.scheduler is None:
+        check_workers(args.workers)
     if args.max_runs is not None and args.max_runs < 0:
         raise UsageError(f"--max-runs {args.max_runs} must be >= 0")
     if not args.timeout > 0:

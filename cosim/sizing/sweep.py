@@ -215,6 +215,14 @@ class SweepStopped(CosimError, RuntimeError):
     """The cluster stopped answering or cancelled runs part-way; the rows finished so far are written."""
 
 
+def check_workers(workers: int) -> None:
+    """Refuse a local cluster of fewer than 1 or more than ``4 x cores`` worker processes."""
+    most = 4 * (os.cpu_count() or 1)
+    if not 1 <= workers <= most:
+        raise SweepError(f"--workers {workers}: a local cluster has 1 to {most} worker processes on this host "
+                         f"({os.cpu_count()} cores); for more, start a cluster and give --scheduler")
+
+
 def _client(scheduler: str | None, workers: int):
     from distributed import Client, LocalCluster
     if scheduler:
@@ -226,8 +234,7 @@ def _client(scheduler: str | None, workers: int):
         except (OSError, TimeoutError) as err:
             raise SweepError(f"cannot reach the dask scheduler at {scheduler!r} within {SCHEDULER_TIMEOUT:g} s "
                              f"({type(err).__name__}: {err}); is it running, and is the address right?") from None
-    if workers < 1:
-        raise SweepError(f"workers = {workers}: a local cluster needs at least 1 worker process")
+    check_workers(workers)
     # The worker processes start with SIGINT ignored: Ctrl-C in a terminal reaches the whole process
     # group, and this process, not each worker, then stops the sweep and closes the cluster.
     in_main_thread = threading.current_thread() is threading.main_thread()

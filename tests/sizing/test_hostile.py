@@ -66,6 +66,8 @@ CASES = {
                                       "--burn-time 10000000.0 s must be in [0.01, 1000] s"),
     "size: direction nan": (["size", "--direction", "nan"], "--direction nan deg must be a finite angle"),
     "size: ambient nan": (["size", "--ambient", "nan"], "--ambient nan C must be a finite temperature"),
+    "sweep: a million local workers": ([*SWEEP, "TMP/small.toml", "--workers", "1000000"],
+                                       "for more, start a cluster and give --scheduler"),
     "size: catalog binary": (["size", "--catalog", "TMP/binary.bin"], "is not a text file"),
     "size: catalog a folder": (["size", "--catalog", "TMP"], "is a folder"),
     "size: gear empty": (["size", "--gear", ""], "--gear"),
