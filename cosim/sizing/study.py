@@ -86,6 +86,8 @@ RESULT_COLUMNS = (
     "delta_ft_max_deg", "delta_ft_mean_deg", "v_z_m_s",
     "V_max_V", "omega_em_max_rad_s", "tau_em_max_Nm", "I_em_max_A", "elapsed_s",
 )
+#: The result columns that hold text (the others are numbers).
+TEXT_RESULTS = ("run_id", "status", "error", "verdict", "failing", "unchecked", "reasons")
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "choice": ("values",)}
 class SweepError(CosimError, ValueError):
     """A study file or results file is invalid; the message names the file and every problem."""
@@ -245,10 +247,12 @@ def parse_study(data: dict, source: str = "<study>") -> Study:
     for pname in [x] * ("x" in plot) + group:
         if pname not in PARAMETERS:
             problems.append(f"[plot]: {_unknown(pname)}")
+    if x in PARAMETERS and PARAMETERS[x][1] is not None:
+        problems.append(f"[plot]: x = {x!r} takes text; x must be a numeric parameter (put {x!r} in group)")
+    numeric = [c for c in RESULT_COLUMNS if c not in TEXT_RESULTS]
     for metric in metrics:
-        if metric not in RESULT_COLUMNS:
-            problems.append(f"[plot]: unknown metric {metric!r} (a result column: "
-                            f"{', '.join(c for c in RESULT_COLUMNS if c not in ('run_id', 'status', 'error'))})")
+        if metric not in numeric:
+            problems.append(f"[plot]: unknown metric {metric!r} (a numeric result column: {', '.join(numeric)})")
     if plot and not {"x", "metrics"} <= set(plot):
         problems.append("[plot]: needs x and metrics")
     if problems:

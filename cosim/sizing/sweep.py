@@ -34,7 +34,15 @@ from cosim.physics.errors import CosimError
 from cosim.sizing.assessment import assess
 from cosim.sizing.cases import check
 from cosim.sizing.engines import ENGINES, fmu_dir, run
-from cosim.sizing.study import PARAMETERS, RESULT_COLUMNS, Study, SweepError, conditions_for, scenario_for
+from cosim.sizing.study import (
+    PARAMETERS,
+    RESULT_COLUMNS,
+    TEXT_RESULTS,
+    Study,
+    SweepError,
+    conditions_for,
+    scenario_for,
+)
 from cosim.tools.cache import private_dir, publish
 
 
@@ -135,8 +143,7 @@ class SweepSummary:
 #: CSV header: the result columns, then every parameter and the engine.
 HEADER = [*RESULT_COLUMNS, *PARAMETERS, "engine"]
 #: Columns that hold text; every other column is a float64 (empty cells null).
-TEXT_COLUMNS = {"run_id", "status", "error", "verdict", "failing", "unchecked", "reasons", "engine",
-                *(name for name, (_, choices) in PARAMETERS.items() if choices is not None)}
+TEXT_COLUMNS = {*TEXT_RESULTS, "engine", *(name for name, (_, choices) in PARAMETERS.items() if choices is not None)}
 RUN_ID = re.compile(r"[0-9a-f]{16}")
 
 

@@ -33,6 +33,8 @@ FILES = {
     "plot_metrics_text.toml": SMALL + '[plot]\nx = "offset.angle_deg"\nmetrics = "delta_ft_max_deg"\n',
     "burn_too_long.toml": '[grid]\nburn_time_s = [50, 1e7]\n',
     "burn_too_short.toml": '[fixed]\nburn_time_s = 1e-9\n',
+    "plot_x_text.toml": SMALL + '[plot]\nx = "motor"\nmetrics = ["delta_ft_max_deg"]\n',
+    "plot_metric_text.toml": SMALL + '[plot]\nx = "offset.angle_deg"\nmetrics = ["verdict"]\n',
     "binary.bin": BINARY,
 }
 SWEEP = ["sweep", "--no-progress"]
@@ -50,6 +52,8 @@ CASES = {
     "sweep: study file binary": ([*SWEEP, "TMP/binary.bin"], "is not a text file"),
     "sweep: study file a folder": ([*SWEEP, "TMP"], "is a folder"),
     "sweep: plot metrics a string": ([*SWEEP, "TMP/plot_metrics_text.toml"], "[plot]: x must be a name"),
+    "sweep: plot x a text parameter": ([*SWEEP, "TMP/plot_x_text.toml"], "x must be a numeric parameter"),
+    "sweep: plot metric a text column": ([*SWEEP, "TMP/plot_metric_text.toml"], "unknown metric 'verdict'"),
     "sweep: scheduler not a url": ([*SWEEP, "TMP/small.toml", "--out", "TMP/s.csv", "--scheduler", "not a url"],
                                    "is not a dask scheduler address"),
     "sweep: scheduler port not a number": ([*SWEEP, "TMP/small.toml", "--out", "TMP/s.csv", "--scheduler",
