@@ -230,6 +230,8 @@ def parse_study(data: dict, source: str = "<study>") -> Study:
                 problems += _check_distribution(pname, value, where, catalog)
     if isinstance(samples, int) and samples > 1 and not random:
         problems.append("[study]: samples > 1 needs a [random] section (the draws would all be equal)")
+    if problems:            # the checks below need valid values
+        raise SweepError(f"{source}: " + "; ".join(problems))
     kinds = set(grid.get("offset.kind", [])) | set(random.get("offset.kind", {}).get("values", []))
     kinds |= {fixed["offset.kind"]} if "offset.kind" in fixed else set()
     conflict = [p for p in ("spacecraft.x_s", "spacecraft.y_s") if p in seen]
@@ -276,7 +278,7 @@ def _texts(value) -> bool:
 
 
 def _check_distribution(name: str, spec, where: str, catalog: dict) -> list[str]:
-    if not isinstance(spec, dict) or spec.get("dist") not in DISTRIBUTIONS:
+    if not isinstance(spec, dict) or not isinstance(spec.get("dist"), str) or spec["dist"] not in DISTRIBUTIONS:
         return [f"{where}: {name} must be {{dist = {' | '.join(map(repr, DISTRIBUTIONS))}, ...}}, got {spec!r}"]
     keys = DISTRIBUTIONS[spec["dist"]]
     problems = [f"{where}: {name}: {spec['dist']} needs {k}" for k in keys if k not in spec]

@@ -35,6 +35,9 @@ FILES = {
     "burn_too_short.toml": '[fixed]\nburn_time_s = 1e-9\n',
     "plot_x_text.toml": SMALL + '[plot]\nx = "motor"\nmetrics = ["delta_ft_max_deg"]\n',
     "plot_metric_text.toml": SMALL + '[plot]\nx = "offset.angle_deg"\nmetrics = ["verdict"]\n',
+    "dist_a_list.toml": '[random]\ngear_ratio = {dist = []}\n',
+    "grid_nested_list.toml": '[grid]\n"offset.kind" = [["body"]]\n',
+    "choice_nested_list.toml": '[random]\n"offset.kind" = {dist = "choice", values = [["body"]]}\n',
     "binary.bin": BINARY,
 }
 SWEEP = ["sweep", "--no-progress"]
@@ -54,6 +57,9 @@ CASES = {
     "sweep: plot metrics a string": ([*SWEEP, "TMP/plot_metrics_text.toml"], "[plot]: x must be a name"),
     "sweep: plot x a text parameter": ([*SWEEP, "TMP/plot_x_text.toml"], "x must be a numeric parameter"),
     "sweep: plot metric a text column": ([*SWEEP, "TMP/plot_metric_text.toml"], "unknown metric 'verdict'"),
+    "sweep: dist a list": ([*SWEEP, "TMP/dist_a_list.toml"], "gear_ratio must be {dist = 'uniform' | 'normal'"),
+    "sweep: grid of lists": ([*SWEEP, "TMP/grid_nested_list.toml"], "offset.kind = ['body'] must be a string"),
+    "sweep: choice of lists": ([*SWEEP, "TMP/choice_nested_list.toml"], "offset.kind = ['body'] must be a string"),
     "sweep: scheduler not a url": ([*SWEEP, "TMP/small.toml", "--out", "TMP/s.csv", "--scheduler", "not a url"],
                                    "is not a dask scheduler address"),
     "sweep: scheduler port not a number": ([*SWEEP, "TMP/small.toml", "--out", "TMP/s.csv", "--scheduler",
