@@ -23,6 +23,8 @@ def cmd_size(args) -> int:
     check_writable(args.report, "--report", folder=True)
     catalog_path = args.catalog or CATALOG_PATH
     catalog, sheets = load_catalog(catalog_path), load_datasheets(catalog_path)
+    if not catalog:
+        raise UsageError(f"--catalog {catalog_path}: no motor in it (each motor is a [NAME] table, docs/sizing.md)")
     names = list(catalog) if args.motors == ["all"] else args.motors
     unknown = [n for n in names if n not in catalog]
     if unknown:
@@ -33,12 +35,12 @@ def cmd_size(args) -> int:
         raise UsageError(f"--burn-time {args.burn_time} s must be in [{low:g}, {high:g}] s")
     if args.direction is not None and not math.isfinite(args.direction):
         raise UsageError(f"--direction {args.direction} deg must be a finite angle")
-    if args.current_limit is not None and not args.current_limit > 0:
-        raise UsageError(f"--current-limit {args.current_limit} A must be > 0")
+    if args.current_limit is not None and not 0 < args.current_limit < math.inf:
+        raise UsageError(f"--current-limit {args.current_limit} A must be a finite current > 0")
     if not math.isfinite(args.ambient) or args.ambient <= -ZERO_CELSIUS:
         raise UsageError(f"--ambient {args.ambient} C must be a finite temperature above absolute zero")
-    if args.winding_limit is not None and not args.winding_limit > args.ambient:
-        raise UsageError(f"--winding-limit {args.winding_limit} C must be above --ambient {args.ambient} C")
+    if args.winding_limit is not None and not args.ambient < args.winding_limit < math.inf:
+        raise UsageError(f"--winding-limit {args.winding_limit} C must be finite and above --ambient {args.ambient} C")
     gears = parse_numbers(args.gear, "--gear", "5,10,20")
     case = SizingCase(args.disturbance, args.direction, args.corner, args.burn_time, args.design)
     conditions = Conditions(args.current_limit, args.ambient + ZERO_CELSIUS,

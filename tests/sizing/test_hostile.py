@@ -38,6 +38,7 @@ FILES = {
     "dist_a_list.toml": '[random]\ngear_ratio = {dist = []}\n',
     "grid_nested_list.toml": '[grid]\n"offset.kind" = [["body"]]\n',
     "choice_nested_list.toml": '[random]\n"offset.kind" = {dist = "choice", values = [["body"]]}\n',
+    "empty_catalog.toml": "",
     "binary.bin": BINARY,
 }
 SWEEP = ["sweep", "--no-progress"]
@@ -78,6 +79,9 @@ CASES = {
     "size: ambient nan": (["size", "--ambient", "nan"], "--ambient nan C must be a finite temperature"),
     "sweep: a million local workers": ([*SWEEP, "TMP/small.toml", "--workers", "1000000"],
                                        "for more, start a cluster and give --scheduler"),
+    "size: catalog without motors": (["size", "--catalog", "TMP/empty_catalog.toml"], "no motor in it"),
+    "size: current limit inf": (["size", "--current-limit", "inf"], "--current-limit inf A must be a finite current"),
+    "size: winding limit inf": (["size", "--winding-limit", "inf"], "--winding-limit inf C must be finite"),
     "size: catalog binary": (["size", "--catalog", "TMP/binary.bin"], "is not a text file"),
     "size: catalog a folder": (["size", "--catalog", "TMP"], "is a folder"),
     "size: gear empty": (["size", "--gear", ""], "--gear"),
