@@ -28,7 +28,7 @@ name in ``cosim.master.execution.ALGORITHMS``, and a mock-slave test in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,8 +41,7 @@ MAX_ITERATIONS = 20     # iterative: iterations per step before NotConverged
 MAX_STEPS = 10_000_000
 
 
-@dataclass(frozen=True)
-class Step:
+class Step(NamedTuple):
     """One accepted communication step: its ``end`` [s], the ``iterations`` it took (iterative),
     the ``rejections`` before it (adaptive) and, when an output became non-finite over it, the
     (component, variable, value) of the slave that produced it (``non_finite``; the loop otherwise
