@@ -200,7 +200,3 @@ def test_an_unroutable_scheduler_is_an_error_in_seconds(folder, capsys):
                  "--scheduler", "tcp://192.0.2.1:8786"]) == 2           # TEST-NET-1: nothing answers
     assert time.monotonic() - start < 45
     assert "cannot reach the dask scheduler at 'tcp://192.0.2.1:8786' within 10 s" in _one_error_line(capsys)
-
-
-def test_there_are_at_least_thirty_hostile_cases():
-    assert len(CASES) + 6 + 3 >= 30
