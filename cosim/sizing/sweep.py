@@ -13,7 +13,9 @@ per-user cache (``materialized``). No wait on the cluster is unbounded: connecti
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import hashlib
 import logging
 import math
@@ -271,6 +273,21 @@ def _completed(futures, timeout: float):
             time.sleep(0.05)
 
 
+@contextlib.contextmanager
+def _sole_writer(path: Path):
+    """Hold the lock ``<path>.lock`` (flock) for the sweep: SweepError if another sweep holds it
+    (two sweeps appending to one file would write the same runs twice)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock_path = path.with_name(path.name + ".lock")
+    with open(lock_path, "a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise SweepError(f"{path}: another sweep is writing it (it holds {lock_path}); wait for it to end "
+                             "or write to another results file") from None
+        yield
+
+
 def run_sweep(study: Study, out: str | Path | None = None, client=None, scheduler: str | None = None,
               workers: int = 2, engine: str | None = None, retry_failed: bool = False,
               max_runs: int | None = None, progress: bool = True, fmus: str | Path | None = None,
@@ -298,78 +315,78 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
     if not timeout > 0:
         raise SweepError(f"timeout = {timeout} s must be > 0")
     path = Path(out or f"{study.name}.csv")
-    header = HEADER
-    runs = study.runs(engine)
-    existing = read_results(path, header)
-    if retry_failed and any(r["status"] == "error" for r in existing):
-        existing = [r for r in existing if r["status"] != "error"]
-        _write_rows(path, header, existing)
-    done = {r["run_id"] for r in existing}
-    pending = [r for r in runs if r["run_id"] not in done]
-    resumed = len(runs) - len(pending)
-    todo = pending if max_runs is None else pending[:max_runs]
-    computed = errors = 0
-    if todo:
-        if (engine or study.engine) == "cosim":
-            fmus = fmu_dir() if fmus is None else fmu_dir(Path(fmus))
-        else:
-            fmus = None
-        own_client, cluster = (client, None) if client is not None else _client(scheduler, workers)
-        new_file = not path.exists() or path.stat().st_size == 0
-        path.parent.mkdir(parents=True, exist_ok=True)
-        # Keys unique to this sweep: a key reused from an earlier sweep on the same client is
-        # released by that sweep's futures after this one submitted it ("lost dependencies").
-        token = secrets.token_hex(4)
-        where = own_client.scheduler.address
-        try:
-            shipped = own_client.submit(_payload, payload(study.catalog, fmus), key=f"tvc-payload-{token}",
-                                        pure=False)
-            futures = {own_client.submit(run_shipped, r, shipped, key=f"tvc-run-{r['run_id']}-{token}",
-                                         pure=False): r for r in todo}
-            with open(path, "a", newline="") as f, \
-                    tqdm(total=len(runs), initial=resumed, desc=study.name, unit="run", disable=not progress,
-                         file=sys.stderr) as bar:
-                writer = csv.DictWriter(f, header, extrasaction="ignore")
-                if new_file:
-                    writer.writeheader()
-                bar.set_postfix(resumed=resumed, errors=0)
-                for future in _completed(futures, timeout):
-                    try:
-                        row = future.result()
-                    except CancelledError as err:
-                        raise SweepStopped(
-                            f"the cluster cancelled run {futures[future]['run_id']} ({err}) after {computed} of "
-                            f"{len(todo)} runs, written to {path}; check the scheduler {where} and its "
-                            "workers, then rerun to resume") from None
-                    except Exception as err:  # noqa: BLE001 - e.g. the run killed its worker: record it
-                        row = {**futures[future], "status": "error", "verdict": "fail", "failing": "error",
-                               "error": _one_line(f"{type(err).__name__}: {err}")}
-                    writer.writerow(row)
-                    f.flush()
-                    os.fsync(f.fileno())
-                    computed += 1
-                    errors += row["status"] == "error"
-                    bar.update(1)
-                    bar.set_postfix(resumed=resumed, errors=errors)
-        except TimeoutError:
-            raise SweepStopped(
-                f"no run finished within {timeout:g} s ({computed} of {len(todo)} runs done, written to "
-                f"{path}); check that the scheduler {where} answers, that its workers are alive (their "
-                f"logs), and the load of the machines (here {os.getloadavg()[0]:.1f}); raise the wait "
-                "with --timeout; rerun to resume") from None
-        except KeyboardInterrupt:
-            raise SweepStopped(f"interrupted after {computed} of {len(todo)} runs, written to {path}; "
-                               "rerun to resume") from None
-        finally:
-            if client is None:
-                own_client.close()
-                if cluster is not None:
-                    cluster.close()
-            if path.exists():
-                write_parquet(path, parquet_path(path))
-    elif path.exists():
-        write_parquet(path, parquet_path(path))
-    return SweepSummary(path, len(runs), resumed, computed, errors, len(pending) - computed)
+    with _sole_writer(path):
+        header = HEADER
+        runs = study.runs(engine)
+        existing = read_results(path, header)
+        if retry_failed and any(r["status"] == "error" for r in existing):
+            existing = [r for r in existing if r["status"] != "error"]
+            _write_rows(path, header, existing)
+        done = {r["run_id"] for r in existing}
+        pending = [r for r in runs if r["run_id"] not in done]
+        resumed = len(runs) - len(pending)
+        todo = pending if max_runs is None else pending[:max_runs]
+        computed = errors = 0
+        if todo:
+            if (engine or study.engine) == "cosim":
+                fmus = fmu_dir() if fmus is None else fmu_dir(Path(fmus))
+            else:
+                fmus = None
+            own_client, cluster = (client, None) if client is not None else _client(scheduler, workers)
+            new_file = not path.exists() or path.stat().st_size == 0
+                # Keys unique to this sweep: a key reused from an earlier sweep on the same client is
+            # released by that sweep's futures after this one submitted it ("lost dependencies").
+            token = secrets.token_hex(4)
+            where = own_client.scheduler.address
+            try:
+                shipped = own_client.submit(_payload, payload(study.catalog, fmus), key=f"tvc-payload-{token}",
+                                            pure=False)
+                futures = {own_client.submit(run_shipped, r, shipped, key=f"tvc-run-{r['run_id']}-{token}",
+                                             pure=False): r for r in todo}
+                with open(path, "a", newline="") as f, \
+                        tqdm(total=len(runs), initial=resumed, desc=study.name, unit="run", disable=not progress,
+                             file=sys.stderr) as bar:
+                    writer = csv.DictWriter(f, header, extrasaction="ignore")
+                    if new_file:
+                        writer.writeheader()
+                    bar.set_postfix(resumed=resumed, errors=0)
+                    for future in _completed(futures, timeout):
+                        try:
+                            row = future.result()
+                        except CancelledError as err:
+                            raise SweepStopped(
+                                f"the cluster cancelled run {futures[future]['run_id']} ({err}) after {computed} of "
+                                f"{len(todo)} runs, written to {path}; check the scheduler {where} and its "
+                                "workers, then rerun to resume") from None
+                        except Exception as err:  # noqa: BLE001 - e.g. the run killed its worker: record it
+                            row = {**futures[future], "status": "error", "verdict": "fail", "failing": "error",
+                                   "error": _one_line(f"{type(err).__name__}: {err}")}
+                        writer.writerow(row)
+                        f.flush()
+                        os.fsync(f.fileno())
+                        computed += 1
+                        errors += row["status"] == "error"
+                        bar.update(1)
+                        bar.set_postfix(resumed=resumed, errors=errors)
+            except TimeoutError:
+                raise SweepStopped(
+                    f"no run finished within {timeout:g} s ({computed} of {len(todo)} runs done, written to "
+                    f"{path}); check that the scheduler {where} answers, that its workers are alive (their "
+                    f"logs), and the load of the machines (here {os.getloadavg()[0]:.1f}); raise the wait "
+                    "with --timeout; rerun to resume") from None
+            except KeyboardInterrupt:
+                raise SweepStopped(f"interrupted after {computed} of {len(todo)} runs, written to {path}; "
+                                   "rerun to resume") from None
+            finally:
+                if client is None:
+                    own_client.close()
+                    if cluster is not None:
+                        cluster.close()
+                if path.exists():
+                    write_parquet(path, parquet_path(path))
+        elif path.exists():
+            write_parquet(path, parquet_path(path))
+        return SweepSummary(path, len(runs), resumed, computed, errors, len(pending) - computed)
 
 
 def parquet_path(csv_path: str | Path) -> Path:

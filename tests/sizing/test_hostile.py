@@ -200,3 +200,13 @@ def test_an_unroutable_scheduler_is_an_error_in_seconds(folder, capsys):
                  "--scheduler", "tcp://192.0.2.1:8786"]) == 2           # TEST-NET-1: nothing answers
     assert time.monotonic() - start < 45
     assert "cannot reach the dask scheduler at 'tcp://192.0.2.1:8786' within 10 s" in _one_error_line(capsys)
+
+
+def test_a_second_sweep_on_one_results_file_is_refused(folder, capsys):
+    import fcntl
+    out = folder / "busy.csv"
+    with open(folder / "busy.csv.lock", "a") as lock:          # as a running sweep holds it
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        assert main([*SWEEP, str(folder / "small.toml"), "--out", str(out)]) == 2
+    assert "busy.csv: another sweep is writing it" in _one_error_line(capsys)
+    assert not out.exists()
