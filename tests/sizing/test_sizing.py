@@ -187,5 +187,5 @@ def test_size_cli_bad_input(capsys):
     assert main(["size", "--motors", "NOPE", "--burn-time", "1"]) == 2
     assert "no motor 'NOPE'" in capsys.readouterr().err
     assert main(["size", "--motors", "MAXON", "--current-limit", "-3"]) == 2
-    assert "--current-limit -3.0 A must be > 0" in capsys.readouterr().err
+    assert "--current-limit -3.0 A must be a finite current > 0" in capsys.readouterr().err
 
