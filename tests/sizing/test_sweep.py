@@ -85,7 +85,7 @@ def test_sweeps_back_to_back_on_one_client_all_run(tmp_path, client):
     """Each sweep ships its payload under a key of its own: with one key for every sweep (the
     catalog's file name, as the former scatter of the payload dict gave), the futures of the sweep
     before released it after the next sweep had sent it, and every run of the second sweep ended
-    "cancelled for reason: lost dependencies" (or the scatter's broadcast waited for good)."""
+    "cancelled for reason: lost dependencies"."""
     study = _study(tmp_path)
     for attempt in range(3):
         out = tmp_path / f"again{attempt}.csv"
