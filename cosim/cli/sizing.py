@@ -75,10 +75,6 @@ def cmd_sweep(args) -> int:
 
     if args.scheduler is None:
         check_workers(args.workers)
-    if args.max_runs is not None and args.max_runs < 0:
-        raise UsageError(f"--max-runs {args.max_runs} must be >= 0")
-    if not args.timeout > 0:
-        raise UsageError(f"--timeout {args.timeout} s must be > 0")
     check_writable(args.out, "--out")
     check_writable(args.plots, "--plots", folder=True)
     study = load_study(args.config)

@@ -66,8 +66,8 @@ class ProcessCluster:
     def _start(self, name: str, args: list[str], env: dict[str, str]) -> None:
         with open(Path(self._logs.name) / f"{name}.log", "wb") as log:     # the child keeps its own handle
             self.processes.append(subprocess.Popen([sys.executable, "-c", _LAUNCH, str(os.getpid()), *args],
-                                                   stdout=log,
-                                                   stderr=subprocess.STDOUT, env=env, start_new_session=True))
+                                                   stdout=log, stderr=subprocess.STDOUT, env=env,
+                                                   start_new_session=True))
 
     def _output(self) -> str:
         return "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-2000:]}"

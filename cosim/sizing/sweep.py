@@ -311,9 +311,9 @@ def run_sweep(study: Study, out: str | Path | None = None, client=None, schedule
     if engine is not None and engine not in ENGINES:
         raise SweepError(f"engine {engine!r} is not one of {', '.join(ENGINES)}")
     if max_runs is not None and max_runs < 0:
-        raise SweepError(f"max_runs = {max_runs} must be >= 0")
+        raise SweepError(f"max_runs (--max-runs) = {max_runs} must be >= 0")
     if not timeout > 0:
-        raise SweepError(f"timeout = {timeout} s must be > 0")
+        raise SweepError(f"timeout (--timeout) = {timeout} s must be > 0")
     path = Path(out or f"{study.name}.csv")
     with _sole_writer(path):
         header = HEADER
