@@ -53,7 +53,8 @@ def cmd_run(args) -> int:
                and stop is not None and math.isfinite(stop) else None)
         try:
             result = simulate(system, args.algorithm, stop_time=args.stop, step_size=args.step,
-                              overrides=overrides, control=step_control(args), progress=bar)
+                              overrides=overrides, control=step_control(args), progress=bar,
+                              probe=not args.no_probe)
         finally:
             if bar is not None:
                 bar.close()
@@ -223,6 +224,8 @@ def register(subparsers) -> None:
     run.add_argument("--plots", metavar="DIR", help="write Figures 5-9 of the run as PNG files to DIR")
     run.add_argument("--json", action="store_true")
     run.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    run.add_argument("--no-probe", action="store_true",
+                     help="trust the FMUs' declared feed-through: do not measure it before the first step")
     run.set_defaults(func=cmd_run)
 
     val = subparsers.add_parser("validate", help="co-simulation against the monolithic reference: error "

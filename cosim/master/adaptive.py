@@ -106,7 +106,7 @@ class AdaptiveCoupling:
         self.smooth = {n: np.array([n not in sampled and src not in sampled for src, _ in coupling.sources[n]],
                                    dtype=bool) for n in coupling.order}
         self.sampled = set(sampled)
-        self.feedthrough = [n for n in coupling.order if getattr(coupling.slaves[n], "has_feedthrough", True)]
+        self.feedthrough = [n for n in coupling.order if n in coupling.feedthrough]
         self._jump: dict[str, np.ndarray] | None = None
         self.history: list[tuple[float, dict[str, np.ndarray]]] = []
         self.peak = {n: np.zeros(len(coupling.inputs[n])) for n in coupling.order}

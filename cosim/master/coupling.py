@@ -30,11 +30,14 @@ class Coupling:
     def __init__(self, slaves: Mapping[str, Slave], connections: Iterable[Connection], order: Sequence[str],
                  parameter_links: Iterable[Connection] = ()):
         self.slaves, self.order = dict(slaves), list(order)
+        self.connections = list(connections)
         self.parameter_links = list(parameter_links)
+        #: the slaves some output of which depends directly on an input (declared or measured)
+        self.feedthrough = {n for n in self.order if getattr(self.slaves[n], "has_feedthrough", True)}
         self.outputs = {name: list(self.slaves[name].outputs) for name in self.order}
         self.inputs = {name: [] for name in self.order}          # connected inputs
         self.sources = {name: [] for name in self.order}         # (source component, index in its outputs)
-        for c in connections:
+        for c in self.connections:
             self.inputs[c.end_element].append(c.end_connector)
             self.sources[c.end_element].append((c.start_element,
                                                 self.outputs[c.start_element].index(c.start_connector)))

@@ -31,6 +31,7 @@ from cosim.master.errors import FmuCallError, FmuTerminated, SimulationError, Sy
 from cosim.master.fmu_slave import FmuSlave
 from cosim.master.graph import execution_order
 from cosim.master.observers import Observer, Progress, Recording
+from cosim.master.probe import adopt, measure
 from cosim.master.result import Result
 from cosim.master.system import System
 
@@ -61,31 +62,34 @@ def run(coupling: Coupling, algorithm: str | Algorithm, start_time: float, stop_
         step_size: float | None = None, start_values: Mapping[str, Mapping] | None = None,
         tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS, control: StepControl | None = None,
         sample_periods: Mapping[str, float] | None = None, progress: Callable[[float], None] | None = None,
-        observers: Iterable[Observer] = ()) -> Result:
+        observers: Iterable[Observer] = (), probe: bool = True) -> Result:
     """Open ``coupling``, step it with ``algorithm`` from ``start_time`` to ``stop_time`` [s], record
     every output at every communication point, and close every slave (on every exit path).
 
     ``algorithm`` is an ``Algorithm``, or a name built by ``make_algorithm`` with ``step_size``
     [s] and the settings after it. ``start_values`` maps component to variable -> value, set
     before initialization. ``progress(t)`` is called after each communication point; ``observers``
-    are told of the start and of every step as well. Raises ValueError for an unknown algorithm,
+    are told of the start and of every step as well. With ``probe``, the direct feed-through of
+    the slaves that declare theirs is measured after initialization (``cosim.master.probe``) and
+    used where the declaration misses it (with a warning). Raises ValueError for an unknown algorithm,
     SystemValidationError before the first step (the algorithm's ``problems``, chained parameter
     links) and SimulationError from initialization on (a failed slave call, a non-finite output, a
     step the algorithm cannot make); SimulationError.result holds what was recorded up to the failure.
     """
     if isinstance(algorithm, str):
         algorithm = make_algorithm(algorithm, step_size, tolerance, max_iterations, control, sample_periods)
-    recording = Recording(coupling, algorithm)
-    watchers = [recording, *observers, *([Progress(progress)] if progress else [])]
     try:
         problems = algorithm.problems(coupling, start_time, stop_time)
         if problems:
             raise SystemValidationError(problems)
         try:
             coupling.open(start_time, stop_time, start_values or {})
+            probed = adopt(coupling, measure(coupling)) if probe else []
         except FmuCallError as err:
             raise SimulationError(f"{err} during initialization", err.instance, None, start_time, None,
                                   err.log) from None
+        recording = Recording(coupling, algorithm, probed)
+        watchers = [recording, *observers, *([Progress(progress)] if progress else [])]
         _stop_if_not_finite(coupling.first_non_finite(), start_time, recording)
         algorithm.start(coupling, start_time, stop_time)
         for watcher in watchers:
@@ -124,13 +128,15 @@ def _stop_if_not_finite(non_finite: tuple[str, str, float] | None, t: float, rec
 def simulate(system: System, algorithm: str = "adaptive", stop_time: float | None = None,
              step_size: float | None = None, overrides: dict[str, float] | None = None,
              tolerance: float = TOLERANCE, max_iterations: int = MAX_ITERATIONS,
-             control: StepControl | None = None, progress: Callable[[float], None] | None = None) -> Result:
+             control: StepControl | None = None, progress: Callable[[float], None] | None = None,
+             probe: bool = True) -> Result:
     """Run ``system`` and return every FMU output at every communication point.
 
     ``stop_time`` and ``step_size`` [s] (the fixed step; adaptive: the first step) default to the
     system's. ``overrides`` maps "component.variable" to a value (parameters or unconnected
     inputs). ``control`` sets the adaptive algorithm; the sample periods it meets are the
-    parameters the system names (``System.sample_periods``). Raises
+    parameters the system names (``System.sample_periods``). ``probe``: measure the FMUs'
+    direct feed-through before the first step (``run``). Raises
     SystemValidationError before the run (listing every problem) and SimulationError during it;
     SimulationError.result holds what was recorded up to the failure.
     """
@@ -164,7 +170,7 @@ def simulate(system: System, algorithm: str = "adaptive", stop_time: float | Non
     coupling = Coupling(slaves, system.connections, order, system.parameter_links)
     try:
         result = run(coupling, algorithm, system.start_time, stop_time, step_size, start_values, tolerance,
-                     max_iterations, control, periods, progress)
+                     max_iterations, control, periods, progress, probe=probe)
     except SystemValidationError as err:         # the run's own checks, named after the system file
         raise SystemValidationError(err.problems, str(system.path)) from None
     except SimulationError as err:

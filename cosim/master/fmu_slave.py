@@ -97,9 +97,14 @@ class FmuSlave:
         self._initialized = False
         self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
         self.can_vary_step = bool(self.md.coSimulation.canHandleVariableCommunicationStepSize)
-        has_inputs = any(v.causality == "input" for v in self.md.modelVariables)
-        self.has_feedthrough = has_inputs and any(
-            o.dependencies is None or any(d.causality == "input" for d in o.dependencies) for o in self.md.outputs)
+        inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
+        #: output -> the inputs its modelDescription says it depends on directly (all if it says nothing)
+        self.declared_feedthrough = {
+            o.variable.name: set(inputs) if o.dependencies is None else {d.name for d in o.dependencies
+                                                                         if d.causality == "input"}
+            for o in self.md.outputs}
+        self.has_feedthrough = any(self.declared_feedthrough.values())
+        self.types = {v.name: v.type for v in self.md.modelVariables}
 
     def _call(self, function: str, *args):
         try:

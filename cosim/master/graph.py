@@ -14,7 +14,13 @@ def execution_order(system: System, descriptions: dict) -> list[str]:
     ``descriptions`` maps component name to fmpy's ModelDescription. Raises AlgebraicLoopError
     naming the variables of a feed-through cycle.
     """
-    feeds = {}   # (component, input) -> outputs of that component that depend on it directly
+    return order_components(list(system.components), system.connections, declared_feeds(descriptions))
+
+
+def declared_feeds(descriptions: dict) -> dict[tuple[str, str], list[str]]:
+    """(component, input) -> the outputs of that component its modelDescription declares to
+    depend on the input directly."""
+    feeds = {}
     for name, md in descriptions.items():
         inputs = [v.name for v in md.modelVariables if v.causality == "input"]
         for output in md.outputs:
@@ -22,19 +28,26 @@ def execution_order(system: System, descriptions: dict) -> list[str]:
                     else [d.name for d in output.dependencies if d.causality == "input"])
             for dep in deps:
                 feeds.setdefault((name, dep), []).append(output.variable.name)
+    return feeds
+
+
+def order_components(components: list[str], connections, feeds: dict[tuple[str, str], list[str]]) -> list[str]:
+    """``components`` ordered so that each one's direct feed-through inputs (``feeds``: (component,
+    input) -> outputs depending on it) come from earlier ones; ties keep the given order.
+    AlgebraicLoopError naming the variables of a feed-through cycle."""
     graph = {}   # variable-level: (component, output) -> [(component, output)]
-    for c in system.connections:
+    for c in connections:
         for out in feeds.get((c.end_element, c.end_connector), []):
             graph.setdefault((c.start_element, c.start_connector), []).append((c.end_element, out))
     _raise_on_cycle(graph)
-    before = {name: set() for name in system.components}
-    for c in system.connections:
+    before = {name: set() for name in components}
+    for c in connections:
         if feeds.get((c.end_element, c.end_connector)) and c.start_element != c.end_element:
             before[c.end_element].add(c.start_element)
     order, placed = [], set()
     while len(order) < len(before):
         ready = [n for n in before if n not in placed and before[n] <= placed]
-        if not ready:   # component-level cycle without a variable-level one: keep SSD order
+        if not ready:   # component-level cycle without a variable-level one: keep the given order
             ready = [next(n for n in before if n not in placed)]
         order.append(ready[0])
         placed.add(ready[0])

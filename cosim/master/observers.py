@@ -28,11 +28,11 @@ class Observer(Protocol):
 
 
 class Recording:
-    """The outputs of every slave at each communication point, and what each step took (the
-    ``Step`` fields the algorithm names in ``recorded``)."""
+    """The outputs of every slave at each communication point, what each step took (the
+    ``Step`` fields the algorithm names in ``recorded``), and the ``warnings`` of the run so far."""
 
-    def __init__(self, coupling: Coupling, algorithm: Algorithm):
-        self.coupling, self.algorithm = coupling, algorithm
+    def __init__(self, coupling: Coupling, algorithm: Algorithm, warnings: list[str] = ()):
+        self.coupling, self.algorithm, self.warnings = coupling, algorithm, list(warnings)
         self.names = [(n, v) for n in coupling.order for v in coupling.outputs[n]]
         self.units = {f"{n}.{v}": coupling.slaves[n].units[v] for n, v in self.names}
         self.times: list[float] = []
@@ -58,7 +58,7 @@ class Recording:
         per_step = {field: np.array(values[:steps], dtype=int) for field, values in self.per_step.items()}
         return Result(np.array(self.times, dtype=float),
                       {f"{n}.{v}": table[:, j] for j, (n, v) in enumerate(self.names)}, self.units,
-                      self.algorithm.name, self.algorithm.step_size, **per_step)
+                      self.algorithm.name, self.algorithm.step_size, **per_step, warnings=list(self.warnings))
 
 
 class Progress:

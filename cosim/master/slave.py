@@ -24,7 +24,10 @@ class Slave(Protocol):
 
     Optional attributes the adaptive algorithm reads (true when absent): ``can_vary_step`` (the
     step may change from one call to the next) and ``has_feedthrough`` (some output depends
-    directly on an input).
+    directly on an input). A slave with ``declared_feedthrough`` (output -> the inputs it says the
+    output depends on directly) has its real feed-through measured before the first step
+    (``cosim.master.probe``), with ``types`` (variable -> "Real", "Integer", "Boolean") saying how
+    to move each input.
 
     A failed call raises ``cosim.master.errors.FmuCallError``. Values are Real (float) except the
     start values, which may be Integer, Boolean or String.

@@ -438,6 +438,45 @@ def test_a_slave_failing_to_close_does_not_keep_the_others_open():
     assert b.closed and len(result.t) == 3
 
 
+def gain_after_source(calls, declared, order=("g", "s")):
+    """g outputs 2 u; its u comes from the source s = sin(3 t). ``declared``: what g says its
+    output depends on directly; ``order``: the execution order it was given."""
+    gain = Mock("g", calls, output=lambda m: [2.0 * m.values["u"]], values={"u": 0.0})
+    gain.declared_feedthrough, gain.has_feedthrough = {"y": set(declared)}, bool(declared)   # as an FmuSlave has
+    return couple([gain, source("s", calls, lambda t: math.sin(3.0 * t))], [("s", "y", "g", "u")], list(order))
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "adaptive"])
+def test_an_undeclared_feedthrough_is_measured_named_and_used(algorithm):
+    """g declares no feed-through, so it stays before its source in the order: Gauss-Seidel would
+    give it s's output one step late, and the adaptive feed-through pass would skip it. The probe
+    finds the dependency before the first step, warns once, and the run is that of a g that
+    declares it (ordered after s); without the probe it is not."""
+    declared = run(gain_after_source([], {"u"}, order=("s", "g")), algorithm, 0.0, 1.0, 0.1, probe=False)
+    calls = []
+    probed = run(gain_after_source(calls, set()), algorithm, 0.0, 1.0, 0.1)
+    trusted = run(gain_after_source([], set()), algorithm, 0.0, 1.0, 0.1, probe=False)
+    assert probed.warnings[:1] == ["component 'g': output 'y' depends directly on input 'u' (measured before the "
+                                   "first step), which its modelDescription does not declare; the master orders "
+                                   "and propagates by the measured dependency"]
+    assert probed.t.tolist() == declared.t.tolist() and probed["g.y"].tolist() == declared["g.y"].tolist()
+    assert trusted["g.y"].tolist() != declared["g.y"].tolist()
+    state_calls = [c[:2] for c in init_or_probe_calls(calls) if c[1] in ("get_state", "set_state", "free_state")]
+    assert state_calls[:3] == [("g", "get_state"), ("g", "set_state"), ("g", "free_state")]   # g's state restored
+
+
+def init_or_probe_calls(calls):
+    """The calls between the initialization and the first step."""
+    after = calls[calls.index(OPENED) + 1:]
+    return after[:next(i for i, c in enumerate(after) if c[1] == "do_step")]
+
+
+def test_a_declared_feedthrough_is_not_reported():
+    calls = []
+    result = run(gain_after_source(calls, {"u"}), "gauss-seidel", 0.0, 0.3, 0.1)
+    assert not result.warnings and any(c[1] == "get_state" for c in init_or_probe_calls(calls))
+
+
 @pytest.mark.parametrize("algorithm", ["iterative", "adaptive"])
 def test_a_non_finite_output_is_blamed_on_the_slave_that_made_it_not_on_one_it_reached(algorithm):
     """g (first in the order, as with an undeclared feed-through) passes u straight through; s

@@ -10,6 +10,7 @@ from fmpy import read_model_description
 
 from cosim.master import (
     AlgebraicLoopError,
+    Connection,
     Coupling,
     SimulationError,
     SystemValidationError,
@@ -19,7 +20,7 @@ from cosim.master import (
     write_ssd,
 )
 from cosim.master.fmu_slave import FmuSlave
-from cosim.master.system import Component, Connection, Connector, System
+from cosim.master.system import Component, Connector, System
 from cosim.tools.isolated import run_isolated
 
 LIBCOSIM_RUN = """
@@ -267,6 +268,35 @@ def test_a_failed_initialization_shows_the_log_of_the_fmu_that_failed(paper, mon
     with pytest.raises(SimulationError) as err:
         simulate(paper, stop_time=0.1, overrides={"spacecraft.m_s": -150.0})
     assert len(err.value.fmu_log) == 1 and "Fatal py exception" in err.value.fmu_log[0]   # the newest kept
+
+
+def test_the_probe_finds_a_feedthrough_an_fmu_does_not_declare(paper_build):
+    """The faulty FMU's y_direct = gain u + bias, with its dependency on u deleted from the
+    description: the probe measures it (real FMI calls), warns, and orders g after its source s,
+    so that Gauss-Seidel gives what the true description gives."""
+    path = paper_build / "faulty.fmu"
+
+    def pair(declared: bool, order):
+        description = read_model_description(str(path))
+        if not declared:
+            next(o for o in description.outputs if o.variable.name == "y_direct").dependencies = []
+        slaves = {"g": FmuSlave("g", path, description), "s": FmuSlave("s", path)}
+        return Coupling(slaves, [Connection("s", "y_lag", "g", "u")], order)
+    start = {"s": {"u": 1.0}, "g": {"gain": 2.0}}
+    truth = run(pair(True, ["s", "g"]), "gauss-seidel", 0.0, 0.1, 0.01, start_values=start, probe=False)
+    probed = run(pair(False, ["g", "s"]), "gauss-seidel", 0.0, 0.1, 0.01, start_values=start)
+    trusted = run(pair(False, ["g", "s"]), "gauss-seidel", 0.0, 0.1, 0.01, start_values=start, probe=False)
+    assert [w for w in probed.warnings if "measured" in w] == [
+        "component 'g': output 'y_direct' depends directly on input 'u' (measured before the first step), which its "
+        "modelDescription does not declare; the master orders and propagates by the measured dependency"]
+    assert probed["g.y_direct"].tolist() == truth["g.y_direct"].tolist() != trusted["g.y_direct"].tolist()
+    assert not [w for w in truth.warnings if "measured" in w]
+
+
+def test_the_probe_finds_nothing_undeclared_in_our_fmus(paper):
+    """Our FMUs declare their feed-through exactly: the probe finds nothing to add."""
+    result = simulate(paper, stop_time=0.05)
+    assert not [w for w in result.warnings if "measured" in w]
 
 
 def test_an_fmu_that_cannot_be_loaded_leaves_no_extraction_behind(paper_build, monkeypatch, tmp_path):
