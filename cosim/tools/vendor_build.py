@@ -125,8 +125,8 @@ def _zip(stage: Path, fmu: Path) -> None:
 
 
 def build_vendor_motor(out_dir: str | Path, method: str = "gcc", cc: str | None = None,
-                       source_dir: str | Path | None = None) -> Path:
-    """Build ``out_dir/vendor_motor.fmu`` (sources + binary for this platform) and return its path.
+                       source_dir: str | Path | None = None, fmu_name: str = FMU_NAME) -> Path:
+    """Build ``out_dir/<fmu_name>`` (sources + binary for this platform) and return its path.
 
     Parameters
     ----------
@@ -138,13 +138,16 @@ def build_vendor_motor(out_dir: str | Path, method: str = "gcc", cc: str | None 
     cc : str, optional
         C compiler for the gcc route (default ``$CC`` or ``gcc``).
     source_dir : path, optional
-        The vendor motor's source tree (default: that of this installation's FMU sources).
+        The vendor motor's source tree (default: that of this installation's FMU sources), or a
+        variant of it (another modelDescription.xml and start values, with its own GUID).
+    fmu_name : str
+        File name of the FMU (default ``vendor_motor.fmu``).
     """
     source_dir, out_dir = Path(source_dir or Sources().vendor_dir), Path(out_dir)
     identifier, _, _ = read_identity(source_dir)
     platform, suffix = _binary_dir()
     out_dir.mkdir(parents=True, exist_ok=True)
-    fmu = out_dir / FMU_NAME
+    fmu = out_dir / fmu_name
     with tempfile.TemporaryDirectory(prefix="vendor_motor_") as tmp:
         stage = Path(tmp) / "fmu"
         stage.mkdir()

@@ -38,6 +38,7 @@ from cosim.fmi.units import si_exponents
 from cosim.physics.gimbal_motor import drive, reflected_inertia
 from cosim.tools.sources import Sources
 from cosim.tools.vendor_build import VendorBuildError, build_vendor_motor, compile_binary, read_identity
+from tests.master.vendor_variants import build_zero_inductance_motor
 
 SOURCE_DIR = Sources().vendor_dir
 pytestmark = pytest.mark.integration
@@ -353,6 +354,86 @@ def test_back_driven_beyond_the_drive_authority_warns(motor_factory):
     assert len(warnings) == 1 and "beyond the drive's authority" in warnings[0][2]
 
 
+# --------------------------------------------------------------------------- zero inductance
+
+def test_zero_inductance_current_follows_the_present_inputs(motor_factory):
+    """L_a = 0: the current is algebraic, so the outputs follow an input set without a step, in
+    initialization mode and in step mode, and a step of any length leaves them unchanged."""
+    p = dict(DEFAULTS, L_a=0.0)
+    motor = motor_factory(params={"L_a": 0.0}, inputs={"u_cmd": 6.0, "w_out": 0.4}, init=False)
+    assert rel(motor.get("i_a"), steady_current(p, 6.0, 0.4)) < 1e-12
+    motor.fmu.exitInitializationMode()
+    for u, w_out in ((6.0, 0.4), (-3.5, 0.4), (-3.5, -1.2), (9.0, 2.0)):
+        motor.set(u_cmd=u, w_out=w_out)
+        out = motor.get(*OUTPUTS)
+        i_ss = steady_current(p, u, w_out)
+        assert rel(out["i_a"], i_ss) < 1e-12 and rel(out["T_m"], p["k_t"] * i_ss) < 1e-12 and out["u_term"] == u
+        assert rel(out["T_out"], output_torque(p, i_ss, w_out)) < 1e-12
+        for h in (0.0, 1e-8, 1e-3, 1e-2):
+            assert motor.step(h) == fmi2OK
+            assert motor.get(*OUTPUTS) == out
+
+
+def test_zero_inductance_limits(motor_factory):
+    p = DEFAULTS
+    motor = motor_factory(params={"L_a": 0.0}, inputs={"u_cmd": 18.0, "w_out": 0.5})
+    out = motor.get(*OUTPUTS)      # current limit: i_ss = 58 A, held at 40 A without a step
+    assert out["i_a"] == p["i_max"]
+    assert out["u_term"] == pytest.approx(p["R_a"] * p["i_max"] + p["k_e"] * p["n_gear"] * 0.5, rel=1e-14)
+    motor.set(u_cmd=50.0, w_out=50.0)          # voltage limit
+    assert motor.get("u_term") == p["u_max"]
+    assert rel(motor.get("i_a"), steady_current(p, 50.0, 50.0)) < 1e-12
+    motor.set(u_cmd=18.0, w_out=-100.0)        # back-driven beyond the drive's authority
+    assert motor.step(1e-3) == fmi2Warning
+    out = motor.get(*OUTPUTS)
+    assert out["u_term"] == -p["u_max"] and out["i_a"] > p["i_max"]
+    assert rel(out["i_a"], steady_current(p, -18.0, -100.0)) < 1e-12
+    warnings = [m for m in motor.messages if m[0] == fmi2Warning]
+    assert len(warnings) == 1 and "beyond the drive's authority" in warnings[0][2]
+
+
+def test_zero_inductance_state_round_trip(motor_factory):
+    motor = motor_factory(params={"L_a": 0.0})
+    _trajectory(motor, 5)
+    state = motor.fmu.getFMUstate()
+    t0, first = motor.time, _trajectory(motor)
+    motor.fmu.setFMUstate(state)
+    motor.time = t0
+    assert _trajectory(motor) == first
+    motor.fmu.freeFMUstate(state)
+
+
+@pytest.fixture(scope="module")
+def zero_inductance_fmu(tmp_path_factory) -> Path:
+    return build_zero_inductance_motor(tmp_path_factory.mktemp("vendor_motor_l0"))
+
+
+def test_zero_inductance_test_fmu_validates_and_declares_only_the_speed_dependency(zero_inductance_fmu):
+    assert zero_inductance_fmu.name == "vendor_motor_l0.fmu"
+    assert validate_fmu(str(zero_inductance_fmu)) == []
+    md = read_model_description(str(zero_inductance_fmu))
+    assert md.guid != read_identity()[1]
+    assert {v.name: v.start for v in md.modelVariables}["L_a"] == "0"
+    deps = {u.variable.name: sorted(d.name for d in u.dependencies) for u in md.outputs}
+    assert deps["T_out"] == ["w_out"]       # the u_cmd dependency is left undeclared
+
+
+def test_zero_inductance_test_fmu_torque_feeds_through_from_the_voltage(zero_inductance_fmu, tmp_path):
+    """Only u_cmd changes and no step is taken: T_out changes (the undeclared feed-through)."""
+    motor = Motor(Path(extract(zero_inductance_fmu, unzipdir=tmp_path)), inputs={"u_cmd": 2.0, "w_out": 0.3})
+    try:
+        assert motor.get("L_a") == 0.0
+        before = motor.get("T_out")
+        motor.set(u_cmd=5.0)
+        after = motor.get("T_out")
+        p = dict(DEFAULTS, L_a=0.0)
+        assert rel(before, output_torque(p, steady_current(p, 2.0, 0.3), 0.3)) < 1e-12
+        assert rel(after, output_torque(p, steady_current(p, 5.0, 0.3), 0.3)) < 1e-12
+        assert after - before > 1.0     # N.m: 3 V more is 13 A, 0.4 N.m at the motor, x 9 at the output
+    finally:
+        motor.free()
+
+
 # ------------------------------------------------------------------------------------ FMU state
 
 def _trajectory(motor: Motor, n: int = 30) -> bytes:
@@ -400,7 +481,7 @@ def test_corrupt_serialized_state_is_rejected(motor_factory):
 # ------------------------------------------------------------------------------ FMI robustness
 
 @pytest.mark.parametrize("name, value", [
-    ("R_a", -0.1), ("L_a", 0.0), ("k_t", 0.0), ("k_e", -1e-3), ("n_gear", 0.0), ("i_max", -5.0),
+    ("R_a", -0.1), ("L_a", -1e-4), ("k_t", 0.0), ("k_e", -1e-3), ("n_gear", 0.0), ("i_max", -5.0),
     ("u_max", 0.0), ("eta", 0.0), ("eta", 1.2), ("J_m", -1e-6), ("b_v", -1e-6), ("T_c", -1e-3),
     ("T_c", float("nan")), ("w_eps", 0.0), ("R_a", float("inf")), ("i_a0", 50.0),
 ])

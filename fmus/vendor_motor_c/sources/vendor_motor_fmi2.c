@@ -157,7 +157,11 @@ static double *input_slot(Instance *inst, fmi2ValueReference vr)
 
 static double present_current(const Instance *inst)
 {
-    /* Before initialization is complete the state is its start value. */
+    /* Without inductance the current follows the present inputs (direct feed-through to T_out);
+     * otherwise it is the state, before initialization is complete its start value. */
+    if (inst->d.p.L_a == 0.0) {
+        return vm_step_current(&inst->d.p, &inst->d.in, inst->d.i_a, 0.0, NULL);
+    }
     return (inst->d.mode & (M_INSTANTIATED | M_INIT)) ? inst->d.p.i_a0 : inst->d.i_a;
 }
 

@@ -3,6 +3,7 @@
  *
  *   u_term = clamp(u_cmd, -u_max, u_max)              (unless the current limiter acts)
  *   L_a di_a/dt = u_term - R_a i_a - k_e w_m,          w_m = n_gear w_out
+ *            (L_a = 0: i_a = (u_term - k_e w_m) / R_a, algebraic in the present inputs)
  *   T_m    = k_t i_a
  *   T_f    = b_v w_m + T_c tanh(w_m / w_eps)
  *   T_sh   = T_m - T_f                                 (torque into the gearbox)
@@ -51,7 +52,7 @@ int vm_check_params(const vm_params *p, char *msg, size_t n)
 {
     struct { const char *name; double value; int rule; } table[] = {
         /* rule: 0 > 0, 1 >= 0, 2 in (0, 1], 3 finite, |x| <= i_max */
-        {"R_a", p->R_a, 0}, {"L_a", p->L_a, 0}, {"k_t", p->k_t, 0}, {"k_e", p->k_e, 0},
+        {"R_a", p->R_a, 0}, {"L_a", p->L_a, 1}, {"k_t", p->k_t, 0}, {"k_e", p->k_e, 0},
         {"J_m", p->J_m, 1}, {"b_v", p->b_v, 1}, {"T_c", p->T_c, 1}, {"w_eps", p->w_eps, 0},
         {"eta", p->eta, 2}, {"n_gear", p->n_gear, 0}, {"i_max", p->i_max, 0},
         {"u_max", p->u_max, 0}, {"i_a0", p->i_a0, 3},
@@ -128,10 +129,14 @@ void vm_outputs_at(const vm_params *p, const vm_inputs *in, double i_a, vm_outpu
     out->T_out = p->n_gear * T_sh * pow(p->eta, s);
 }
 
-/* Exact solution of L di/dt = u - R i - k_e w_m over h with u, w_m held. */
+/* Exact solution of L di/dt = u - R i - k_e w_m over h with u, w_m held; with L = 0 the circuit is
+ * algebraic and the current is its steady value, whatever i0 and h. */
 static double exact_current(const vm_params *p, double i0, double u, double w_m, double h)
 {
     const double i_ss = (u - p->k_e * w_m) / p->R_a;
+    if (p->L_a == 0.0) {
+        return i_ss;
+    }
     return i_ss + (i0 - i_ss) * exp(-h * p->R_a / p->L_a);
 }
 

@@ -13,7 +13,7 @@
 /* Parameters (value references 8..20, in this order; see modelDescription.xml). */
 typedef struct {
     double R_a;     /* [Ohm]       armature resistance                                   */
-    double L_a;     /* [H]         armature inductance                                   */
+    double L_a;     /* [H]         armature inductance, >= 0 (0: algebraic current)      */
     double k_t;     /* [N.m/A]     torque constant                                       */
     double k_e;     /* [V.s/rad]   back-EMF constant                                     */
     double J_m;     /* [kg.m2]     rotor inertia (reported reflected as J_out only)      */
@@ -61,7 +61,8 @@ double vm_reflected_inertia(const vm_params *p);
 void vm_outputs_at(const vm_params *p, const vm_inputs *in, double i_a, vm_outputs *out);
 
 /* Advance the armature current over a step h >= 0 with the inputs held; returns the new current
- * and sets *flags (VM_* bits). Exact for the held inputs (exponential solution). */
+ * and sets *flags (VM_* bits). Exact for the held inputs (exponential solution). With L_a = 0 it
+ * is the algebraic current of the inputs (limits applied), independent of i_a and h. */
 double vm_step_current(const vm_params *p, const vm_inputs *in, double i_a, double h, int *flags);
 
 #endif
