@@ -4,10 +4,12 @@ An independent model of a foreign FMU, written from its documented equations, so
 co-simulation with that FMU can be checked against a monolithic solution with the same motor:
 
     L_a di/dt = u - R_a i - k_e w_m,   u = clamp(V_cmd, +-u_max),   w_m = n_gear beta_dot
+    (L_a = 0: i = (u - k_e w_m) / R_a, algebraic; the current state then stays at i_a0, unused)
     T_m = k_t i,   T_sh = T_m - b_v w_m - T_c tanh(w_m / w_eps)
     T_out = n_gear T_sh eta^s,   s = sign(T_sh) tanh(w_m / w_eps)
 
-The current limiter (|i| <= i_max) is not modelled: a reference run that reaches it fails.
+The current limiter (|i| <= i_max) is not modelled: a reference run that reaches it fails
+(with L_a = 0, ``drive`` raises ``ArmatureLimitError`` as soon as it is evaluated there).
 Parameters are read from the FMU's model description (start values), not copied.
 """
 
@@ -18,7 +20,12 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import NamedTuple
 
+from cosim.physics.errors import CosimError
 from cosim.physics.gimbal_motor import applied_voltage
+
+
+class ArmatureLimitError(CosimError, ValueError):
+    """The algebraic armature current (L_a = 0) reached the drive's current limit, not modelled here."""
 
 
 class ArmatureDrive(NamedTuple):
@@ -36,7 +43,7 @@ class ArmatureMotor:
     """The vendor motor's parameters, in SI units (names as in its FMU)."""
 
     R_a: float      # [Ohm]
-    L_a: float      # [H]
+    L_a: float      # [H], 0: algebraic current
     k_t: float      # [N.m/A]
     k_e: float      # [V.s/rad]
     J_m: float      # [kg.m2]
@@ -63,13 +70,22 @@ class ArmatureMotor:
         return self.J_m * self.n_gear ** 2
 
     def current_rate(self, current: float, V_cmd: float, beta_dot: float) -> float:
-        """di/dt [A/s] at armature current [A], voltage command [V] and gimbal rate [rad/s]."""
+        """di/dt [A/s] at armature current [A], voltage command [V] and gimbal rate [rad/s]; 0 when
+        L_a = 0 (the current is then algebraic, see ``drive``)."""
+        if self.L_a == 0.0:
+            return 0.0
         u = applied_voltage(V_cmd, self.u_max)
         return (u - self.R_a * current - self.k_e * self.n_gear * beta_dot) / self.L_a
 
     def drive(self, current: float, V_cmd: float, beta_dot: float) -> ArmatureDrive:
-        """The drive quantities at armature current [A], voltage command [V], gimbal rate [rad/s]."""
+        """The drive quantities at armature current [A], voltage command [V], gimbal rate [rad/s];
+        with L_a = 0 the current argument is ignored and the algebraic current is used."""
         w_m = self.n_gear * beta_dot
+        if self.L_a == 0.0:
+            current = (applied_voltage(V_cmd, self.u_max) - self.k_e * w_m) / self.R_a
+            if abs(current) >= self.i_max:
+                raise ArmatureLimitError(f"the armature current reaches i_max = {self.i_max:g} A, whose limiter "
+                                         "the reference does not model")
         blend = math.tanh(w_m / self.w_eps)
         T_m = self.k_t * current
         T_sh = T_m - self.b_v * w_m - self.T_c * blend
