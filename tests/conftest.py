@@ -10,11 +10,12 @@ TESTS = Path(__file__).resolve().parent
 @pytest.fixture(scope="session")
 def paper_build(tmp_path_factory):
     """Folder with spacecraft.fmu, gimbal_motor.fmu, controller.fmu, faulty.fmu, discrete.fmu,
-    vendor_motor.fmu and tvc_paper.ssp."""
+    vendor_motor.fmu, vendor_motor_l0.fmu and tvc_paper.ssp."""
     from cosim.tools.fmu_build import build_fmus
     from cosim.tools.sources import FMU_SCRIPTS, Sources
     from cosim.tools.systems import write_paper_ssp
     from cosim.tools.vendor_build import build_vendor_motor
+    from tests.master.vendor_variants import build_zero_inductance_motor
 
     out = tmp_path_factory.mktemp("paper_build")
     scripts = {**{name: Sources().script(name) for name in FMU_SCRIPTS},
@@ -22,6 +23,7 @@ def paper_build(tmp_path_factory):
                "discrete": TESTS / "master" / "discrete" / "discrete_fmu.py"}
     build_fmus(out, scripts)
     build_vendor_motor(out)
+    build_zero_inductance_motor(out)
     write_paper_ssp(out)
     return out
 

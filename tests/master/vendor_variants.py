@@ -13,7 +13,9 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from cosim.master.system import System
 from cosim.tools.sources import Sources
+from cosim.tools.systems import vendor_motor_system
 from cosim.tools.vendor_build import build_vendor_motor
 
 #: File name of the zero-inductance variant.
@@ -48,3 +50,10 @@ def build_zero_inductance_motor(out_dir: str | Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="vendor_motor_l0_") as tmp:
         sources = edited_sources(Path(tmp) / "vendor_motor_l0", ZERO_INDUCTANCE_EDITS)
         return build_vendor_motor(out_dir, source_dir=sources, fmu_name=ZERO_INDUCTANCE_FMU)
+
+
+def zero_inductance_system(paper: System, fmu: str | Path) -> System:
+    """The paper system with the zero-inductance variant ``fmu`` swapped in (wired as the vendor motor)."""
+    system = vendor_motor_system(paper, fmu)
+    system.name = "tvc_vendor_motor_l0"
+    return system
