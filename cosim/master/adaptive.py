@@ -36,6 +36,8 @@ from cosim.master.coupling import Coupling
 from cosim.master.errors import SystemValidationError
 
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 2.0
+#: Iterations of a step at the smallest step whose error estimate is above 1 (``AdaptiveCoupling.iterate``).
+ITERATIONS = 20
 # 2-point Gauss-Legendre nodes on [0, 1]: the mean of a cubic over the step, exactly
 _GAUSS = (0.5 - math.sqrt(3) / 6, 0.5 + math.sqrt(3) / 6)
 
@@ -161,15 +163,57 @@ class AdaptiveCoupling:
             coupling.latest = fresh
             coupling.refresh(self.feedthrough)   # and the inputs back at the actual values
         predicted = self._extrapolate([t + h]) if self.order_in_use else current
+        return self._scaled_difference(predicted, judged)
+
+    def _scaled_difference(self, expected: dict[str, np.ndarray], actual: dict[str, np.ndarray]) -> float:
+        """The largest |expected - actual| over the smooth inputs, each scaled by
+        atol + rtol * max(peak, |actual|); inf if a value is not finite (a NaN or inf reached an
+        input: the step shrinks onto it)."""
         error = 0.0
-        for n in coupling.order:
+        for n in self.coupling.order:
             if self.smooth[n].any():
-                scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(judged[n]))
-                worst = float(np.max(np.abs(predicted[n] - judged[n])[self.smooth[n]] / scale[self.smooth[n]]))
-                if not math.isfinite(worst):     # a NaN or inf reached an input: shrink onto it
+                scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(actual[n]))
+                worst = float(np.max(np.abs(expected[n] - actual[n])[self.smooth[n]] / scale[self.smooth[n]]))
+                if not math.isfinite(worst):
                     return math.inf
                 error = max(error, worst)
         return error
+
+    def worst_input(self, expected: dict[str, np.ndarray], actual: dict[str, np.ndarray]) -> tuple[str, str]:
+        """(component, input) with the largest scaled difference of ``_scaled_difference``."""
+        scores = {}
+        for n in self.coupling.order:
+            scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(actual[n]))
+            for j, score in enumerate(np.abs(expected[n] - actual[n]) / scale):
+                if self.smooth[n][j]:
+                    scores[(n, self.coupling.inputs[n][j])] = score
+        return max(scores, key=scores.get)
+
+    def iterate(self, t: float, h: float, states: Mapping) -> tuple[float, tuple[str, str] | None]:
+        """Redo the step from t over h [s] until the coupling is consistent: each time the slaves
+        are set back to ``states``, every smooth input is held at the mean of its actual values
+        at t and (the last iterate of) t + h, and the t + h values are read again. Returns the
+        scaled change of the t + h values at the last of at most ``ITERATIONS`` iterations
+        (<= 1: converged; the step then stands as the attempt it replaces) and, if it did not
+        converge, the (component, input) that moved most."""
+        coupling, slaves = self.coupling, self.coupling.slaves
+        current, end = self.history[-1][1], self._end
+        change = math.inf
+        for _ in range(ITERATIONS):
+            for n in coupling.order:
+                slaves[n].set_state(states[n])
+            for n in coupling.order:
+                coupling.set_inputs(n, np.where(self.smooth[n], 0.5 * (current[n] + end[n]), current[n]).tolist())
+                coupling.do_step[n](t, h)
+            coupling.latest = {n: coupling.read[n]() for n in coupling.order}
+            self.non_finite = coupling.first_non_finite()
+            coupling.refresh(self.feedthrough)
+            previous, end = end, self._actual()
+            change = self._scaled_difference(previous, end)
+            if change <= 1.0 or not math.isfinite(change):
+                break
+        self._end = end
+        return change, None if change <= 1.0 else self.worst_input(previous, end)
 
     def accept(self, t_end: float) -> None:
         """Keep the step that ended at ``t_end`` [s]: its actual values join the history (after
@@ -234,7 +278,7 @@ class Adaptive(Algorithm):
         self.adaptive.start(start_time)
         self.rollback = not self.n_fixed and all(s.can_get_set_state for s in coupling.slaves.values())
         self.h = self.step_size if self.n_fixed else min(max(self.step_size, control.min_step), control.max_step)
-        self.previous, self.forced, self.accepted = 1.0, 0, 0
+        self.previous, self.forced, self.iterated, self.accepted = 1.0, 0, 0, 0
 
     def finished(self, t: float) -> bool:
         return self.accepted >= self.n_fixed if self.n_fixed else t >= self.stop_time
@@ -261,6 +305,11 @@ class Adaptive(Algorithm):
                     for n in coupling.order:
                         slaves[n].set_state(states[n])
                     adaptive.reject()
+                elif error > 1.0 and self.rollback and math.isfinite(error):   # at the smallest step
+                    error, worst = adaptive.iterate(t, end - t, states)
+                    if worst is not None:
+                        raise StepFailure(self._not_met(t, end - t, error, worst), *worst)
+                    self.iterated += 1
             finally:
                 coupling.free_states(states)
             if not retry:
@@ -275,6 +324,17 @@ class Adaptive(Algorithm):
         self.accepted += 1
         return Step(end, rejections=rejected, non_finite=adaptive.non_finite)
 
+    def _not_met(self, t: float, h: float, change: float, worst: tuple[str, str]) -> str:
+        """Why the step from t over h [s] failed: what moved, and what to change."""
+        component, variable = worst
+        source = next(f"{src}.{self.coupling.outputs[src][i]}" for (src, i), name
+                      in zip(self.coupling.sources[component], self.coupling.inputs[component]) if name == variable)
+        return (f"the coupling error stays above the tolerance at the smallest step ({h:g} s from t = {t:.9g} s): "
+                f"iterating the step {ITERATIONS} times with rollback left the connection {source} -> "
+                f"{component}.{variable} moving by {change:.3g} x its tolerance; a feed-through loop the FMUs do "
+                f"not declare, or a coupling too stiff for this step, does this: lower --min-step, loosen "
+                f"--rtol/--atol, or use the iterative algorithm with a shorter --step")
+
     def warnings(self) -> list[str]:
         said = []
         if self.n_fixed:
@@ -287,4 +347,7 @@ class Adaptive(Algorithm):
         if self.forced:
             said.append(f"{self.forced} step(s) accepted with an error estimate above 1"
                         + (f" at the smallest step {self.control.min_step:g} s" if self.rollback else ""))
+        if self.iterated:
+            said.append(f"{self.iterated} step(s) at the smallest step {self.control.min_step:g} s met the tolerance "
+                        "only by iterating the coupling to a fixed point (rolled back and repeated)")
         return said

@@ -657,6 +657,44 @@ def test_adaptive_failure_keeps_the_results_and_closes_every_slave():
     assert a.closed and b.closed and not a.live_states and not b.live_states
 
 
+def test_adaptive_a_jump_at_the_smallest_step_is_iterated_not_accepted_above_tolerance():
+    """A source that jumps at 0.5 s: no step is short enough for the extrapolation to follow it.
+    At the smallest step the step is iterated with rollback; the coupling is consistent at once
+    (the jump is real), so it stands, and the run says so instead of accepting an error above 1."""
+    calls = []
+    coupling = couple([source("s", calls, lambda t: 0.0 if t < 0.5 else 1.0), sink("k", calls)],
+                      [("s", "y", "k", "u")])
+    result = run(coupling, "adaptive", 0.0, 1.0, 0.01, control=StepControl(max_step=0.1, min_step=1e-6))
+    assert result.t[-1] == 1.0 and result["k.y"][-1] == 1.0
+    assert not [w for w in result.warnings if "above 1" in w]
+    # the jump's step, and the next, whose order-1 extrapolation still carries the jump's slope
+    assert [w for w in result.warnings if "iterating the coupling" in w] == [
+        "2 step(s) at the smallest step 1e-06 s met the tolerance only by iterating the coupling to a fixed point "
+        "(rolled back and repeated)"]
+    assert np.min(result.step_sizes) == pytest.approx(1e-6)
+
+
+def test_adaptive_a_step_that_cannot_meet_the_tolerance_fails_naming_the_connection():
+    """Two slaves that pass 3 x their held input on at once, in a loop: the end values of a step
+    depend on the step's inputs by a gain of 9 / 4 whatever its length, so neither a shorter
+    step nor the fixed-point iteration meets the tolerance: the run fails there, naming time and
+    connection, with what was recorded before."""
+    calls = []
+
+    def amplify(m, t, h):
+        m.values["y"] = 3.0 * m.values["u"] + (1.0 if t >= 0.3 else 0.0)
+    a = Mock("a", calls, model=amplify, values={"u": 0.0})
+    b = Mock("b", calls, model=amplify, values={"u": 0.0})
+    with pytest.raises(SimulationError) as err:
+        run(couple([a, b], [("a", "y", "b", "u"), ("b", "y", "a", "u")]), "adaptive", 0.0, 1.0, 0.01,
+            control=StepControl(max_step=0.1, min_step=1e-6))
+    e = err.value
+    assert "the coupling error stays above the tolerance at the smallest step (1e-06 s" in str(e)
+    assert (e.component, e.variable) in {("a", "u"), ("b", "u")} and f"-> {e.component}.u moving by" in str(e)
+    assert 0.3 <= e.time < 0.5 and e.result.t[-1] == pytest.approx(e.time)   # the first step the 1 enters
+    assert a.closed and b.closed and not a.live_states and not b.live_states
+
+
 @pytest.mark.parametrize("control, problem", [
     (StepControl(rtol=0.0), "rtol = 0.0"), (StepControl(atol=math.nan), "atol = nan"),
     (StepControl(min_step=1.0, max_step=0.5), "min_step = 1 s is above max_step"),
