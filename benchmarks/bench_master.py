@@ -69,9 +69,9 @@ def timed(function, *args, **kwargs) -> float:
     return time.perf_counter() - start
 
 
-def counted_calls(system: System) -> Counter:
-    """FMU calls of a default run, by kind: every reader, writer, stepper and state call is
-    wrapped with a counter (a separate run: the wrappers cost time)."""
+def counted_calls(system: System, stop_time: float = BURN) -> Counter:
+    """FMU calls of a default run to ``stop_time`` [s], by kind: every reader, writer, stepper and
+    state call is wrapped with a counter (a separate run: the wrappers cost time)."""
     counts: Counter = Counter()
     originals = {name: getattr(FmuSlave, name) for name in
                  ("make_reader", "make_writer", "make_stepper", "get_state", "set_state", "free_state")}
@@ -95,7 +95,7 @@ def counted_calls(system: System) -> Counter:
     try:
         for name in originals:
             setattr(FmuSlave, name, wrap_factory(name) if name.startswith("make_") else wrap_call(name))
-        simulate(system, stop_time=BURN)
+        simulate(system, stop_time=stop_time)
     finally:
         for name, original in originals.items():
             setattr(FmuSlave, name, original)
