@@ -17,6 +17,10 @@ Sampled components (a sample period from the system) are met exactly at every sa
 their inputs are given the actual values (they sample them), and inputs fed by them are held
 (piecewise constant), neither counted in the error. What they feed through other components
 jumps with each new sample: such a step is judged on the values with the old samples.
+Integer and Boolean connections are discrete signals: exchanged as they are at communication
+points, never extrapolated or counted in the error; a step over which one changes ends at the
+change (an output of a co-simulation FMU changes only at communication points) and is judged,
+like a new sample, on the values with the discrete outputs still at their old values.
 
 Limits: the estimate sees the coupling only (each FMU keeps its own integration error); an event
 inside a step that leaves the interface smooth at the communication points is not seen. See
@@ -104,9 +108,13 @@ class AdaptiveCoupling:
     def __init__(self, coupling: Coupling, control: StepControl, sampled: set[str]):
         self.coupling, self.control = coupling, control
         self.order_in_use = 0
+        # per component: the positions of its Integer and Boolean outputs (exchanged as they are, never judged)
+        types = {n: getattr(coupling.slaves[n], "types", {}) for n in coupling.order}
+        self.discrete = {n: [k for k, o in enumerate(coupling.outputs[n]) if types[n].get(o, "Real") != "Real"]
+                         for n in coupling.order}
         # per component: which connected inputs are extrapolated and counted in the error
-        self.smooth = {n: np.array([n not in sampled and src not in sampled for src, _ in coupling.sources[n]],
-                                   dtype=bool) for n in coupling.order}
+        self.smooth = {n: np.array([n not in sampled and src not in sampled and i not in self.discrete[src]
+                                    for src, i in coupling.sources[n]], dtype=bool) for n in coupling.order}
         self.sampled = set(sampled)
         self.feedthrough = [n for n in coupling.order if n in coupling.feedthrough]
         self._jump: dict[str, np.ndarray] | None = None
@@ -152,18 +160,31 @@ class AdaptiveCoupling:
         self.non_finite = coupling.first_non_finite()
         coupling.refresh(self.feedthrough)     # t + h values through direct feed-through
         self._end = self._actual()
-        judged, self._jump = self._end, None
-        sampled_now = [n for n in self.sampled if coupling.latest[n] != self._saved_latest[n]]
-        if sampled_now:                          # the same t + h with the old samples
+        judged, self._jump, saved = self._end, None, self._saved_latest
+        sampled_now = [n for n in self.sampled if coupling.latest[n] != saved[n]]
+        switched = {n: changed for n in coupling.order if n not in self.sampled
+                    for changed in [[k for k in self.discrete[n] if coupling.latest[n][k] != saved[n][k]]] if changed}
+        if sampled_now or switched:              # the same t + h with the old samples and discrete values
             fresh = dict(coupling.latest)
-            coupling.latest.update({n: self._saved_latest[n] for n in sampled_now})
-            coupling.refresh([n for n in self.feedthrough if n not in self.sampled])
+            coupling.latest.update({n: saved[n] for n in sampled_now})
+            coupling.latest.update({n: self._old_discrete(n, coupling.latest[n], switched) for n in switched})
+            for n in self.feedthrough:
+                if n not in self.sampled:
+                    coupling.set_inputs(n, coupling.inputs_for(n))
+                    coupling.latest[n] = self._old_discrete(n, coupling.read[n](), switched)
             judged = self._actual()
             self._jump = {n: self._end[n] - judged[n] for n in coupling.order}
             coupling.latest = fresh
             coupling.refresh(self.feedthrough)   # and the inputs back at the actual values
         predicted = self._extrapolate([t + h]) if self.order_in_use else current
         return self._scaled_difference(predicted, judged)
+
+    def _old_discrete(self, n: str, values: list[float], switched: Mapping[str, list[int]]) -> list[float]:
+        """``values`` of n's outputs with those of its discrete outputs that ``switched`` over the
+        step set back to their values before it."""
+        if n not in switched:
+            return values
+        return [self._saved_latest[n][k] if k in switched[n] else v for k, v in enumerate(values)]
 
     def _scaled_difference(self, expected: dict[str, np.ndarray], actual: dict[str, np.ndarray]) -> float:
         """The largest |expected - actual| over the smooth inputs, each scaled by

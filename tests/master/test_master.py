@@ -403,6 +403,34 @@ def test_integer_and_boolean_connections_are_exchanged_and_recorded(paper_build,
     assert "a.count []" in csv[0] and "a.even []" in csv[0] and len(csv) == 7
 
 
+def test_discrete_connections_under_adaptive_are_exchanged_not_judged(paper_build, tmp_path):
+    """a's step counter (Integer) and its parity (Boolean) feed b, whose Real echo of them feeds c:
+    a changes them at every step, so each step makes b.echo jump. The discrete signals are not
+    extrapolated or judged, and the jump they cause is judged with their old values: the run
+    finishes in fewer steps than Gauss-Seidel at the system's step (it once shrank to 1e-8 s)."""
+    shutil.copy(paper_build / "discrete.fmu", tmp_path)
+    components = {}
+    for name in ("a", "b", "c"):
+        c = Component(name, tmp_path / "discrete.fmu", parameters={"start_count": 3})
+        c.connectors = {n: Connector(n, kind, kind_type) for n, kind, kind_type in (
+            ("count", "output", "Integer"), ("even", "output", "Boolean"), ("echo", "output", "Real"),
+            ("n_in", "input", "Integer"), ("flag_in", "input", "Boolean"), ("x_in", "input", "Real"))}
+        components[name] = c
+    system = System("discrete_chain", tmp_path / "discrete_chain.ssd", components,
+                    [Connection("a", "count", "b", "n_in"), Connection("a", "even", "b", "flag_in"),
+                     Connection("b", "echo", "c", "x_in")], stop_time=1.0, step_size=0.01)
+    write_ssd(system, tmp_path / "discrete_chain.ssd")
+    system = read_system(tmp_path / "discrete_chain.ssd")
+    adaptive = simulate(system)
+    gauss_seidel = simulate(system, "gauss-seidel")
+    assert adaptive.t[-1] == 1.0 and len(adaptive.t) < len(gauss_seidel.t) == 101
+    assert not [w for w in adaptive.warnings if "above 1" in w or "iterating" in w]
+    count, even = adaptive["a.count"], adaptive["a.even"]
+    assert count.tolist() == list(range(3, 3 + len(adaptive.t)))                 # one count per step
+    assert adaptive["b.echo"].tolist() == (count + even).tolist()                 # exchanged at every point
+    assert adaptive["c.echo"].tolist() == adaptive["b.echo"].tolist()
+
+
 def test_adaptive_run_meets_the_sample_instants_of_a_sampled_controller(paper):
     """The paper SSP names the controller's sample_period: with 10 ms set, every sample instant
     is a communication point, and the held voltage only changes there."""
