@@ -88,3 +88,18 @@ def test_at_most_twice_the_steps_of_our_own_motor(runs, own_steps, fmu):
 def test_no_step_accepted_above_tolerance(runs, fmu):
     _, result = runs(fmu)
     assert not [w for w in result.warnings if "accepted with an error estimate above 1" in w], result.warnings
+
+
+def test_the_iterative_algorithm_converges_to_the_coupled_solution_with_the_undeclared_feedthrough(paper, paper_build):
+    """Issue 18, item 5: with the zero-inductance motor (torque fed through from the voltage,
+    undeclared), the iterative algorithm at 1 ms is as close to its own run at 0.1 ms as second
+    order promises; Gauss-Seidel at 1 ms is not (measured over 2 s: 3.6e-5 against 5.5e-3)."""
+    system = zero_inductance_system(paper, paper_build / ZERO_INDUCTANCE_FMU)
+    stop, names = 0.5, ("spacecraft.beta", "spacecraft.beta_dot", "spacecraft.phi")
+    fine = simulate(system, "iterative", stop_time=stop, step_size=1e-4)
+
+    def error(result) -> float:
+        return max(np.max(np.abs(result[n] - fine[n][::10])) / np.max(np.abs(fine[n])) for n in names)
+    iterative = error(simulate(system, "iterative", stop_time=stop, step_size=1e-3))
+    gauss_seidel = error(simulate(system, "gauss-seidel", stop_time=stop, step_size=1e-3))
+    assert iterative < 1e-4 and iterative < gauss_seidel / 20
