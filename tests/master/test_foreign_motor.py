@@ -90,6 +90,20 @@ def test_no_step_accepted_above_tolerance(runs, fmu):
     assert not [w for w in result.warnings if "accepted with an error estimate above 1" in w], result.warnings
 
 
+@pytest.mark.parametrize("fmu", MOTORS)
+def test_the_probe_finds_the_undeclared_feedthrough_and_only_that(runs, fmu):
+    """Issue 18, items 1 and 6: the zero-inductance motor's torque follows u_cmd directly, which
+    its description leaves out; the inductive one declares exactly what it does."""
+    _, result = runs(fmu)
+    measured = [w for w in result.warnings if "(measured before the first step)" in w]
+    if fmu == ZERO_INDUCTANCE_FMU:
+        assert ("component 'gimbal_motor': output 'T_out' depends directly on input 'u_cmd' (measured before the "
+                "first step), which its modelDescription does not declare; the master orders and propagates by "
+                "the measured dependency") in measured
+    else:
+        assert measured == []
+
+
 def test_the_iterative_algorithm_converges_to_the_coupled_solution_with_the_undeclared_feedthrough(paper, paper_build):
     """Issue 18, item 5: with the zero-inductance motor (torque fed through from the voltage,
     undeclared), the iterative algorithm at 1 ms is as close to its own run at 0.1 ms as second
