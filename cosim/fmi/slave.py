@@ -299,8 +299,17 @@ class TvcSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """fmi2DoStep: :meth:`advance`, then mark outputs for recomputation. A discarded step is
-        logged with fmi2Discard status: ``doStep from t = ... s by ... s discarded: <reason>``."""
+        logged with fmi2Discard status: ``doStep from t = ... s by ... s discarded: <reason>``.
+
+        A step with a Real input that is not finite is discarded before :meth:`advance`, so the
+        state stays that before the call (fmi2Discard, not fmi2Error: pythonfmu 0.7 cannot return
+        fmi2Error)."""
         try:
+            not_finite = self._non_finite_inputs()
+            if not_finite:
+                many = len(not_finite) > 1
+                raise StepDiscarded(f"the input{'s' * many} {', '.join(not_finite)} {'are' if many else 'is'} "
+                                    "not finite; nothing was integrated")
             completed = self.advance(current_time, step_size)
             reason = "advance gave no reason"
         except StepDiscarded as discarded:
@@ -370,10 +379,25 @@ class TvcSlave(Fmi2Slave):
 
     # ------------------------------------------------------------------ internals
     def _refresh_outputs(self) -> None:
-        """Run :meth:`update_outputs` once after initialization if inputs or state changed."""
+        """Run :meth:`update_outputs` once after initialization if inputs or state changed; an output
+        that declares a direct dependency on an input that is not finite reads NaN."""
         if self._initialized and self._outputs_stale:
             self.update_outputs()
+            not_finite = {name for name, value in self._real_inputs() if not math.isfinite(value)}
+            for v in self.vars.values() if not_finite else ():
+                if isinstance(v, UnitReal) and not_finite.intersection(self._depends_on.get(v.name, ())):
+                    v.setter(math.nan)
             self._outputs_stale = False
+
+    def _real_inputs(self) -> list[tuple[str, float]]:
+        """(name, value) of every Real input."""
+        return [(v.name, v.getter()) for v in self.vars.values()
+                if isinstance(v, UnitReal) and v.causality == Fmi2Causality.input]
+
+    def _non_finite_inputs(self) -> list[str]:
+        """``name = value unit`` of every Real input that is not finite."""
+        return [f"{name} = {value!r} {self._unit_of(name)}" for name, value in self._real_inputs()
+                if not math.isfinite(value)]
 
     def _unit_of(self, name: str) -> str:
         """Return the unit of the UnitReal variable ``name``, or ``""``."""

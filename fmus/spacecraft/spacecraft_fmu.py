@@ -9,7 +9,6 @@ repeats exactly. The thrust is F_T for t < T_b and 0 after; a step that crosses 
 there. The outputs have no direct feed-through. See docs/fmus/spacecraft.md.
 """
 
-import math
 import warnings
 from dataclasses import replace
 
@@ -106,9 +105,6 @@ class Spacecraft(TvcSlave):
         self.delta_FT, self.dv_z = y.delta_FT, y.dv_z
 
     def advance(self, current_time, step_size):
-        held = [f"{name} = {getattr(self, name)!r}" for name, _, _ in _INPUTS if not math.isfinite(getattr(self, name))]
-        if held:
-            raise StepDiscarded(f"the input {', '.join(held)} N.m is not finite")
         end = current_time + step_size
         cutoff = min(max(self.T_b, current_time), end)
         for start, stop, params in ((current_time, cutoff, self._burn), (cutoff, end, self._coast)):
