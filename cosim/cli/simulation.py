@@ -15,7 +15,7 @@ def cmd_build(args) -> int:
     from cosim.tools.fmu_build import build_all
 
     check_writable(args.out, "--out", folder=True)
-    for path in build_all(args.out).values():
+    for path in build_all(args.out, self_contained=args.self_contained).values():
         print(f"wrote {path}")
     return 0
 
@@ -205,6 +205,8 @@ def register(subparsers) -> None:
     """Add ``build``, ``run`` and ``validate``."""
     build = subparsers.add_parser("build", help="build the FMUs, the vendor motor and the shipped SSPs")
     build.add_argument("--out", default=DEFAULT_BUILD_DIR, help=f"output folder (default: {DEFAULT_BUILD_DIR})")
+    build.add_argument("--self-contained", action="store_true",
+                       help="each FMU also carries this Python and numpy, for C hosts without Python (linux64)")
     build.set_defaults(func=cmd_build)
 
     run = subparsers.add_parser("run", help="co-simulate a system (default: the paper scenario)")

@@ -30,7 +30,7 @@ from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
 from cosim.tools.cache import file_lock
-from cosim.tools.launcher import compile_launcher, install_launcher, supported
+from cosim.tools.launcher import BUNDLE, LIBPYTHON_VARIABLE, compile_launcher, install_launcher, supported
 from cosim.tools.manifest import (
     MANIFEST_FILE,
     build_stamp,
@@ -93,8 +93,32 @@ def stage_fmu(stage: Path, script: Path, sources: Sources) -> tuple[Path, Path]:
     return staged_script, package
 
 
-def write_documentation(folder: Path, script: Path, build_hash: str) -> Path:
-    """``folder/index.html``: what the FMU of ``script`` is and what it needs from its host."""
+#: The plain-text host requirements in each FMU's ``documentation/`` folder.
+REQUIREMENTS_FILE = "host_requirements.txt"
+
+
+def host_requirements(self_contained: bool) -> str:
+    """The text of ``documentation/host_requirements.txt``: the Python and numpy the FMU needs, where
+    it looks for them in a C host, and how to point it at another interpreter (docs/fmus/hosts.md)."""
+    python = ".".join(platform.python_version_tuple()[:2])
+    carried = (f"This FMU carries its own CPython {python} and numpy {numpy.__version__} in resources/{BUNDLE}/: "
+               f"a C host on Linux x86_64 needs nothing else installed.\n" if self_contained else
+               "This FMU carries no interpreter (build it with tvc-cosim build --self-contained for that).\n")
+    return (f"Python: CPython {python} (built with {platform.python_version()}); numpy >= {numpy.__version__}.\n"
+            f"{carried}"
+            f"Python hosts (fmpy, libcosimpy, ...) run it in their own interpreter, which must import numpy.\n"
+            f"C hosts (linux64): the FMU loads the first Python {python} of\n"
+            f"  1. ${LIBPYTHON_VARIABLE} (the path of a libpython{python}.so; the only one tried when set),\n"
+            f"  2. resources/{BUNDLE}/ (self-contained builds),\n"
+            f"  3. the libpython recorded at build time, with its site-packages, if both still exist,\n"
+            f"  4. the python3 found on PATH, with its own site-packages;\n"
+            f"then checks that it imports numpy >= {numpy.__version__}. Otherwise fmi2Instantiate logs one fmi2Fatal "
+            f"message naming what it looked for and returns NULL.\n")
+
+
+def write_documentation(folder: Path, script: Path, build_hash: str, self_contained: bool = False) -> Path:
+    """``folder/index.html``: what the FMU of ``script`` is and what it needs from its host; beside it
+    ``host_requirements.txt`` (:func:`host_requirements`)."""
     summary = ast.get_docstring(ast.parse(script.read_text(encoding="utf-8"))) or script.stem
     python = ".".join(platform.python_version_tuple()[:2])
     rows = [("Python", f"CPython {python} (built with {platform.python_version()})"),
@@ -107,6 +131,7 @@ def write_documentation(folder: Path, script: Path, build_hash: str) -> Path:
             ("build hash", build_hash)]
     table = "\n".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
     folder.mkdir(parents=True, exist_ok=True)
+    (folder / REQUIREMENTS_FILE).write_text(host_requirements(self_contained), encoding="utf-8")
     page = folder / "index.html"
     page.write_text(f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(script.stem)}</title>"
                     f"</head><body>\n<h1>{html.escape(script.stem)}</h1>\n<pre>{html.escape(summary)}</pre>\n"
@@ -115,7 +140,7 @@ def write_documentation(folder: Path, script: Path, build_hash: str) -> Path:
 
 
 def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = None,
-               sources: Sources | None = None) -> dict[str, Path]:
+               sources: Sources | None = None, self_contained: bool = False) -> dict[str, Path]:
     """Build one FMU per pythonfmu script, each with its own renamed copy of the shipped packages,
     under the folder's build lock; each FMU is built in a staging folder inside ``out_dir`` (removed
     afterwards, also on failure) and renamed into place.
@@ -128,6 +153,9 @@ def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = N
         FMU name -> pythonfmu script; default the three FMUs of ``sources``.
     sources : Sources, optional
         Where the shipped packages and the FMU sources are (default: this installation's).
+    self_contained : bool
+        Each FMU also carries this interpreter and numpy (``launcher.bundled_python``), for C hosts
+        without Python (linux64 only).
 
     Returns
     -------
@@ -148,22 +176,23 @@ def build_fmus(out_dir: str | Path, scripts: Mapping[str, str | Path] | None = N
     with build_lock(out_dir), tempfile.TemporaryDirectory(prefix=".tvc-build-", dir=out_dir) as staging:
         try:
             for name, script in paths.items():
-                built[name] = _build_fmu(name, script, sources, Path(staging), out_dir)
+                built[name] = _build_fmu(name, script, sources, Path(staging), out_dir, self_contained)
         finally:
             sys.path[:] = saved_path  # pythonfmu leaves the script folders on sys.path
     return built
 
 
-def _build_fmu(name: str, script: Path, sources: Sources, staging: Path, out_dir: Path) -> Path:
+def _build_fmu(name: str, script: Path, sources: Sources, staging: Path, out_dir: Path,
+               self_contained: bool) -> Path:
     """Build the FMU ``name`` from ``script`` in ``staging``, then rename it to ``out_dir/<name>.fmu``."""
     with tempfile.TemporaryDirectory(prefix=f"tvc_stage_{name}_") as stage:
         staged_script, package = stage_fmu(Path(stage), script, sources)
         documentation = write_documentation(Path(stage) / "documentation", script,
-                                            combined_hash(fmu_inputs(sources, script))).parent
+                                            combined_hash(fmu_inputs(sources, script)), self_contained).parent
         try:
             fmu = Path(FmuBuilder.build_FMU(staged_script, dest=staging / f"{name}.fmu", project_files=[package],
                                             documentation_folder=documentation))
-            install_launcher(fmu, sources)
+            install_launcher(fmu, sources, self_contained)
         finally:    # pythonfmu imported the staged code to describe it: forget it again
             for module in [m for m in sys.modules if m == staged_script.stem or m.split(".")[0] == package.name]:
                 del sys.modules[module]
@@ -186,9 +215,10 @@ def build_lock(out_dir: Path) -> Iterator[None]:
         yield
 
 
-def build_all(out_dir: str | Path, sources: Sources | None = None) -> dict[str, Path]:
-    """Build the three FMUs and the C vendor motor, write the paper system ``tvc_paper.ssp`` and
-    its vendor-motor variant ``tvc_vendor_motor.ssp`` next to them, then the build manifest.
+def build_all(out_dir: str | Path, sources: Sources | None = None, self_contained: bool = False) -> dict[str, Path]:
+    """Build the three FMUs (``self_contained``: see ``build_fmus``) and the C vendor motor, write the
+    paper system ``tvc_paper.ssp`` and its vendor-motor variant ``tvc_vendor_motor.ssp`` next to
+    them, then the build manifest.
 
     Returns
     -------
@@ -200,7 +230,7 @@ def build_all(out_dir: str | Path, sources: Sources | None = None) -> dict[str, 
     out_dir = Path(out_dir)
     with build_lock(out_dir):
         (out_dir / MANIFEST_FILE).unlink(missing_ok=True)     # a build that stops half-way is not current
-        built = build_fmus(out_dir, sources=sources)
+        built = build_fmus(out_dir, sources=sources, self_contained=self_contained)
         built["vendor_motor"] = build_vendor_motor(out_dir, source_dir=sources.vendor_dir)
         built["tvc_paper"] = write_paper_ssp(out_dir)
         built["tvc_vendor_motor"] = write_vendor_ssp(out_dir)

@@ -9,12 +9,18 @@ with fmi2Error (see ``docs/fmus/pythonfmu-notes.md``).
 
 Two resource files feed it:
 
-- ``resources/tvc_python.txt``: ``libpython <path>`` (the shared libpython of the building
-  interpreter, from sysconfig ``LIBDIR``/``INSTSONAME``), ``home <sys.base_prefix>`` and one
-  ``path <dir>`` per site-packages folder the embedded interpreter needs (numpy). The environment
-  variable ``TVC_COSIM_LIBPYTHON`` overrides the libpython path at run time;
+- ``resources/tvc_python.txt``: ``version <major.minor>`` and ``numpy <version>`` of the building
+  interpreter (the FMU runs only with that Python minor version and at least that numpy),
+  ``libpython <path>`` (its shared libpython, from sysconfig ``LIBDIR``/``INSTSONAME``),
+  ``home <sys.base_prefix>`` and one ``path <dir>`` per site-packages folder it needs (numpy),
+  used only with that libpython. The environment variable ``TVC_COSIM_LIBPYTHON`` names another
+  libpython at run time (the search order is in ``docs/fmus/hosts.md``);
 - ``resources/tvc_rules.txt``: ``<type> <valueReference> <causality> <variability>`` per variable
   of the modelDescription.xml, the rules of fmi2Set<Type>.
+
+A self-contained FMU (``install_launcher(..., self_contained=True)``) also carries the building
+interpreter in ``resources/python/`` (:func:`bundled_python`): libpython, the standard library it
+needs, lib-dynload and numpy, so that a C host runs it on a machine without Python.
 
 Only for linux64 hosts (Linux on x86_64): elsewhere :func:`install_launcher` leaves the FMU exactly
 as pythonfmu built it. Not shipped inside the FMUs.
@@ -22,12 +28,15 @@ as pythonfmu built it. Not shipped inside the FMUs.
 
 from __future__ import annotations
 
+import fnmatch
 import os
 import platform
+import shutil
 import site
 import sys
 import sysconfig
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -51,6 +60,14 @@ FMI2_HEADERS = Path(fmpy.__file__).parent / "c-code"
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{FMI2_HEADERS}")
 LIBS = ("-ldl", "-lm", "-pthread")
 _TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+#: The folder of ``resources/`` that holds the interpreter of a self-contained FMU (the launcher's home for it).
+BUNDLE = "python"
+#: Parts of the standard library a self-contained FMU leaves out: tests, GUIs, tools, caches, the static library.
+STDLIB_LEFT_OUT = ("site-packages", "test", "tests", "idle_test", "idlelib", "tkinter", "turtledemo", "ensurepip",
+                   "lib2to3", "pydoc_data", "__pycache__", "config-*", "venv", "*.pyc", "*.exe", "_test*", "_xx*",
+                   "xxlimited*", "_ctypes_test*", "_tkinter*", "turtle.py")
+#: What a self-contained FMU takes of the building environment's site-packages.
+BUNDLED_PACKAGES = ("numpy", "numpy.libs")
 
 
 class LauncherError(BuildError):
@@ -99,12 +116,62 @@ def site_paths() -> list[str]:
     return unique
 
 
+def python_version() -> str:
+    """``major.minor`` of this interpreter: the only Python version the FMUs it builds run with."""
+    return f"{sys.version_info[0]}.{sys.version_info[1]}"
+
+
 def python_config() -> str:
     """The text of ``resources/tvc_python.txt`` for this interpreter."""
-    lines = [f"# read by the FMU launcher in a process without Python; ${LIBPYTHON_VARIABLE} overrides libpython",
+    import numpy  # only its version: the least the FMU runs with
+
+    lines = [f"# read by the FMU launcher in a process without Python; ${LIBPYTHON_VARIABLE} names another libpython",
+             f"version {python_version()}", f"numpy {numpy.__version__}",
              f"libpython {libpython_path()}", f"home {sys.base_prefix}",
              *(f"path {path}" for path in site_paths())]
     return "\n".join(lines) + "\n"
+
+
+def _files_under(folder: Path, left_out) -> Iterator[Path]:
+    """Every file under ``folder``, skipping files and folders whose name matches a pattern of ``left_out``."""
+    for path in sorted(folder.iterdir()):
+        if any(fnmatch.fnmatch(path.name, pattern) for pattern in left_out):
+            continue
+        if path.is_dir():
+            yield from _files_under(path, left_out)
+        elif path.is_file():
+            yield path
+
+
+def bundled_python() -> dict[str, Path]:
+    """What a self-contained FMU carries of this interpreter, FMU path -> file: under
+    ``resources/python/lib/``, libpython, the standard library (without ``STDLIB_LEFT_OUT``: tests,
+    GUIs, tools, caches), lib-dynload and, in its ``site-packages``, numpy and its libraries
+    (``BUNDLED_PACKAGES``, without their tests). pythonfmu's package is in every FMU already.
+
+    Raises
+    ------
+    LauncherError
+        If this interpreter has no shared libpython (it cannot be embedded) or numpy is not a folder.
+    """
+    library = libpython_path()
+    if not library.is_file():
+        raise LauncherError(f"--self-contained: this Python ({sys.executable}) has no shared libpython "
+                            f"({library}); use a Python built with --enable-shared")
+    prefix = f"resources/{BUNDLE}/lib"
+    version = python_version()
+    files = {f"{prefix}/libpython{version}.so.1.0": library}
+    stdlib = Path(sysconfig.get_paths()["stdlib"])
+    for path in _files_under(stdlib, STDLIB_LEFT_OUT):
+        files[f"{prefix}/python{version}/{path.relative_to(stdlib).as_posix()}"] = path
+    site_packages = Path(site_paths()[0])       # numpy's
+    for package in BUNDLED_PACKAGES:
+        folder = site_packages / package
+        if not folder.is_dir():
+            raise LauncherError(f"--self-contained: {folder} is not a folder; install numpy as a wheel")
+        for path in _files_under(folder, ("tests", "__pycache__", "*.pyc")):
+            files[f"{prefix}/python{version}/site-packages/{path.relative_to(site_packages).as_posix()}"] = path
+    return files
 
 
 def variable_rules(model_description: bytes) -> str:
@@ -120,20 +187,21 @@ def variable_rules(model_description: bytes) -> str:
     return "\n".join(lines) + "\n"
 
 
-def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
+def install_launcher(fmu: Path, sources: Sources | None = None, self_contained: bool = False) -> None:
     """Make the launcher the linux64 binary of the pythonfmu FMU ``fmu``, in place.
 
     The FMU is rewritten atomically (a new archive beside it, then renamed over it):
     ``binaries/linux64/<modelIdentifier>.so`` becomes the launcher, pythonfmu's binary is kept as
     ``<modelIdentifier>_pythonfmu.so`` (installing again only replaces the launcher), and
     ``resources/tvc_python.txt``, ``resources/tvc_rules.txt`` and a copy of the launcher's source
-    ``resources/tvc_launcher.c`` are written. On a platform other
-    than linux64 the FMU is left as pythonfmu built it.
+    ``resources/tvc_launcher.c`` are written; with ``self_contained``, also the interpreter
+    (:func:`bundled_python`). On a platform other than linux64 the FMU is left as pythonfmu built it.
 
     Raises
     ------
     LauncherError
-        If the launcher does not compile, or the FMU has no linux64 binary.
+        If the launcher does not compile, the FMU has no linux64 binary, or (``self_contained``) this
+        interpreter cannot be bundled.
     """
     if not supported():
         return
@@ -150,6 +218,7 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
     binary, inner = f"binaries/{PLATFORM}/{identifier}.so", f"binaries/{PLATFORM}/{identifier}{INNER_SUFFIX}"
     if binary not in entries:
         raise LauncherError(f"{fmu}: has no {binary}")
+    bundled = bundled_python() if self_contained else {}
     original = entries[inner][1] if inner in entries else entries[binary][1]
     replaced = {binary: launcher, inner: original,
                 f"resources/{PYTHON_FILE}": python_config().encode(),
@@ -159,13 +228,19 @@ def install_launcher(fmu: Path, sources: Sources | None = None) -> None:
     def write(partial: Path) -> None:
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
             for name, (info, data) in entries.items():
-                if name not in replaced:
+                if name not in replaced and not name.startswith(f"resources/{BUNDLE}/"):   # installed again
                     out.writestr(info, data)
             for name, data in replaced.items():
                 info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
                 info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
                 out.writestr(info, data)
+            for name, path in bundled.items():
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if ".so" in path.name else 0o644) << 16
+                with path.open("rb") as source, out.open(info, "w") as target:
+                    shutil.copyfileobj(source, target, 1 << 20)
         os.chmod(partial, fmu.stat().st_mode & 0o777)
 
     publish(fmu, write)

@@ -3,14 +3,22 @@
  * Checker, ecos, ...) sees our FMUs. Compiled by tests/fmus/test_launcher.py with gcc -ldl.
  *
  * usage: c_host <unzipped FMU> <modelIdentifier> <guid> <steps> <input vr or -1> <input value> <output vr>
- *               [expect-null]
+ *               [mode]
  *
  * Loads binaries/linux64/<modelIdentifier>.so, instantiates (resources as a file:// URI), sets up
  * at t = 0, enters and exits initialization, sets the input (if any), does <steps> steps of 1 ms,
  * prints "output <vr> = <value>", terminates, frees, instantiates again, frees, dlcloses, exits 0.
- * With "expect-null" the first fmi2Instantiate must return NULL: the host then dlcloses and exits
- * 0. Every logged message is printed as "log <status> <category>: <message>".
- * Exit codes: 0 ok, 2 usage, 3 load, 4 call failed, 5 output not finite, 6 unexpected instance.
+ * It prints "instantiate took <s> s" (wall time of the first fmi2Instantiate). Every logged message
+ * is printed as "log <status> <category>: <message>". Modes, each a wrong use of the FMU (exit 0 if
+ * every call answers as it must):
+ *   expect-null, expect-null-quiet: fmi2Instantiate (loggingOn true / false) must return NULL;
+ *   resource-null, resource-empty, resource-relative, resource-http, resource-missing,
+ *   resource-file, resource-not-fmu: fmi2Instantiate with such a resource location must return NULL;
+ *   free-twice: fmi2FreeInstance twice; after-free: calls on a freed instance; null-component:
+ *   calls with a NULL component; wrong-state: calls in a state FMI 2.0 does not allow them in.
+ * In the last four, each call is printed as "call <function> -> <status>" and must give fmi2Error.
+ * Exit codes: 0 ok, 2 usage, 3 load, 4 call failed, 5 output not finite, 6 unexpected instance,
+ * 7 a wrong call not answered with fmi2Error.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -19,6 +27,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 typedef void *fmi2Component;
 typedef unsigned int fmi2ValueReference;
@@ -61,6 +70,23 @@ static void *symbol(void *library, const char *name) {
     return found;
 }
 
+static int wrong_calls = 0;   /* wrong calls not answered with fmi2Error (3) */
+
+/* A wrong call: print its status, count it unless it is fmi2Error. */
+#define WRONG(call)                                                    \
+    do {                                                               \
+        fmi2Status status_ = (call);                                   \
+        printf("call %s -> %d\n", #call, status_);                     \
+        fflush(stdout);                                                \
+        if (status_ != 3) wrong_calls++;                               \
+    } while (0)
+
+static double seconds(void) {
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    return now.tv_sec + 1e-9 * now.tv_nsec;
+}
+
 #define CHECK(call)                                                    \
     do {                                                               \
         fmi2Status status_ = (call);                                   \
@@ -71,11 +97,13 @@ static void *symbol(void *library, const char *name) {
     } while (0)
 
 int main(int argc, char **argv) {
-    char path[4096], uri[4096];
+    char path[4096], uri[4096], other[4096];
     const Callbacks callbacks = {logger, calloc, free, NULL, NULL};
     void *library;
     fmi2Component c;
-    int steps, expect_null;
+    int steps;
+    const char *mode, *location;
+    double started;
     long input;
     double input_value, output = NAN;
     fmi2ValueReference input_vr, output_vr;
@@ -88,9 +116,22 @@ int main(int argc, char **argv) {
     input = atol(argv[5]);
     input_value = atof(argv[6]);
     output_vr = (fmi2ValueReference)strtoul(argv[7], NULL, 10);
-    expect_null = argc > 8 && strcmp(argv[8], "expect-null") == 0;
+    mode = argc > 8 ? argv[8] : "run";
     snprintf(path, sizeof path, "%s/binaries/linux64/%s.so", argv[1], argv[2]);
     snprintf(uri, sizeof uri, "file://%s/resources", argv[1]);
+    location = uri;
+    if (strcmp(mode, "resource-null") == 0) location = NULL;
+    else if (strcmp(mode, "resource-empty") == 0) location = "";
+    else if (strcmp(mode, "resource-relative") == 0) location = "resources";
+    else if (strcmp(mode, "resource-http") == 0) location = "http://localhost/resources";
+    else if (strcmp(mode, "resource-missing") == 0) location = "file:///no/such/folder/resources";
+    else if (strcmp(mode, "resource-file") == 0) {
+        snprintf(other, sizeof other, "file://%s/modelDescription.xml", argv[1]);
+        location = other;
+    } else if (strcmp(mode, "resource-not-fmu") == 0) {
+        snprintf(other, sizeof other, "file://%s", argv[1]);
+        location = other;
+    }
 
     library = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (library == NULL) {
@@ -107,8 +148,22 @@ int main(int argc, char **argv) {
     GetReal get_real = (GetReal)symbol(library, "fmi2GetReal");
     DoStep do_step = (DoStep)symbol(library, "fmi2DoStep");
 
-    c = instantiate("c_host", 1 /* fmi2CoSimulation */, argv[3], uri, &callbacks, 0, 1);
-    if (expect_null) {
+    if (strcmp(mode, "null-component") == 0) {
+        WRONG(setup(NULL, 0, 0.0, 0.0, 0, 0.0));
+        WRONG(enter(NULL));
+        WRONG(do_step(NULL, 0.0, 1e-3, 1));
+        WRONG(get_real(NULL, &output_vr, 1, &output));
+        WRONG(terminate(NULL));
+        free_instance(NULL);
+        printf("done\n");
+        return wrong_calls ? 7 : 0;
+    }
+    started = seconds();
+    c = instantiate("c_host", 1 /* fmi2CoSimulation */, argv[3], location, &callbacks, 0,
+                    strcmp(mode, "expect-null-quiet") != 0);
+    printf("instantiate took %.6f s\n", seconds() - started);
+    if (strcmp(mode, "run") != 0 && strcmp(mode, "free-twice") != 0 && strcmp(mode, "after-free") != 0 &&
+        strcmp(mode, "wrong-state") != 0) {
         printf("instantiate returned %s\n", c == NULL ? "NULL" : "an instance");
         dlclose(library);
         return c == NULL ? 0 : 6;
@@ -116,6 +171,47 @@ int main(int argc, char **argv) {
     if (c == NULL) {
         fprintf(stderr, "fmi2Instantiate returned NULL\n");
         return 4;
+    }
+    if (strcmp(mode, "free-twice") == 0 || strcmp(mode, "after-free") == 0) {
+        free_instance(c);
+        if (strcmp(mode, "free-twice") == 0) free_instance(c);
+        else {
+            WRONG(setup(c, 0, 0.0, 0.0, 0, 0.0));
+            WRONG(enter(c));
+            WRONG(do_step(c, 0.0, 1e-3, 1));
+            WRONG(get_real(c, &output_vr, 1, &output));
+            WRONG(set_real(c, &output_vr, 1, &output));
+            WRONG(terminate(c));
+        }
+        /* a new instance after that works */
+        c = instantiate("c_host_again", 1, argv[3], uri, &callbacks, 0, 1);
+        if (c == NULL) return 4;
+        CHECK(setup(c, 0, 0.0, 0.0, 0, 0.0));
+        CHECK(enter(c));
+        CHECK(exit_init(c));
+        CHECK(do_step(c, 0.0, 1e-3, 1));
+        CHECK(terminate(c));
+        free_instance(c);
+        printf("done\n");
+        return wrong_calls ? 7 : 0;
+    }
+    if (strcmp(mode, "wrong-state") == 0) {
+        WRONG(exit_init(c));                       /* before fmi2EnterInitializationMode */
+        WRONG(terminate(c));                       /* before initialization */
+        WRONG(do_step(c, 0.0, 1e-3, 1));           /* before initialization */
+        CHECK(setup(c, 0, 0.0, 0.0, 0, 0.0));
+        CHECK(enter(c));
+        WRONG(enter(c));                           /* twice */
+        WRONG(setup(c, 0, 0.0, 0.0, 0, 0.0));      /* in Initialization Mode */
+        CHECK(exit_init(c));
+        WRONG(exit_init(c));                       /* twice */
+        CHECK(do_step(c, 0.0, 1e-3, 1));
+        CHECK(terminate(c));
+        WRONG(terminate(c));                       /* twice */
+        WRONG(do_step(c, 1e-3, 1e-3, 1));          /* after fmi2Terminate */
+        free_instance(c);
+        printf("done\n");
+        return wrong_calls ? 7 : 0;
     }
     CHECK(setup(c, 0, 0.0, 0.0, 0, 0.0));
     CHECK(enter(c));
