@@ -143,6 +143,8 @@ typedef void PyThreadState;
 static void log_to(const fmi2CallbackFunctions *functions, fmi2String name, fmi2Status status, const char *category,
                    const char *format, ...) __attribute__((format(printf, 5, 6)));
 
+static void remember_refusal(const char *message);
+
 static void log_to(const fmi2CallbackFunctions *functions, fmi2String name, fmi2Status status, const char *category,
                    const char *format, ...) {
     char message[MESSAGE_SIZE];
@@ -151,6 +153,7 @@ static void log_to(const fmi2CallbackFunctions *functions, fmi2String name, fmi2
     va_start(args, format);
     vsnprintf(message, sizeof message, format, args);
     va_end(args);
+    remember_refusal(message);   /* only fmi2Instantiate logs through log_to */
     /* the message is an argument: a '%' in a path or name is never read as a format */
     functions->logger(functions->componentEnvironment, name ? name : "", status, category, "%s", message);
 }
@@ -214,7 +217,8 @@ static int load_rules(const char *path, char *error, size_t error_size) {
     size_t capacity = 64;
     FILE *file = fopen(path, "r");
     if (file == NULL) {
-        snprintf(error, error_size, "cannot read the variable rules %s", path);
+        snprintf(error, error_size, "cannot read the variable rules %s: the FMU is incomplete (extract the whole "
+                 ".fmu again, or rebuild it with tvc-cosim build)", path);
         return -1;
     }
     rules = malloc(capacity * sizeof *rules);
@@ -644,7 +648,8 @@ static int load_inner(const char *path, char *error, size_t error_size) {
     void *handle = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
     if (handle == NULL) {
         const char *reason = dlerror();
-        snprintf(error, error_size, "cannot load pythonfmu's binary %s: %s", path, reason ? reason : "unknown error");
+        snprintf(error, error_size, "cannot load pythonfmu's binary %s: %s (extract the whole .fmu again, or "
+                 "rebuild it with tvc-cosim build)", path, reason ? reason : "unknown error");
         return -1;
     }
     FMI2_FUNCTIONS(RESOLVE)
@@ -689,7 +694,18 @@ static int setup(char *error, size_t error_size) {
  * bytes) so that a freed pointer is recognised and never reused for another instance. */
 static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
 static Instance **registry = NULL;   /* open addressing, by pointer; NULL = empty slot */
+/* Why the last fmi2Instantiate returned NULL: told once on stderr with the first call on a NULL
+ * component (hosts that go on with NULL often do not show the FMU's log, e.g. ecos below debug). */
+static char refused[MESSAGE_SIZE] = "";
+static int refusal_told = 0;
 static size_t registry_size = 0, registry_count = 0;
+
+static void remember_refusal(const char *message) {
+    pthread_mutex_lock(&registry_lock);
+    snprintf(refused, sizeof refused, "%s", message);
+    refusal_told = 0;
+    pthread_mutex_unlock(&registry_lock);
+}
 
 static size_t slot_of(const void *pointer, size_t size) {
     uintptr_t key = (uintptr_t)pointer;
@@ -741,7 +757,15 @@ static int is_registered(const void *pointer) {
 static Instance *live_instance(fmi2Component c, const char *function) {
     Instance *instance = c;
     if (c == NULL) {
-        fprintf(stderr, "tvc-cosim FMU: %s: the component is NULL; nothing done (fmi2Error)\n", function);
+        pthread_mutex_lock(&registry_lock);
+        if (refused[0] != '\0' && !refusal_told) {
+            fprintf(stderr, "tvc-cosim FMU: %s: the component is NULL; nothing done (fmi2Error); fmi2Instantiate "
+                    "returned NULL: %s\n", function, refused);
+            refusal_told = 1;
+        } else {
+            fprintf(stderr, "tvc-cosim FMU: %s: the component is NULL; nothing done (fmi2Error)\n", function);
+        }
+        pthread_mutex_unlock(&registry_lock);
         return NULL;
     }
     if (!is_registered(c)) {
