@@ -12,6 +12,7 @@ import math
 import numpy as np
 from pythonfmu.default_experiment import DefaultExperiment
 
+import cosim.fmi  # noqa: F401  first: refuses, in one line, a Python this code cannot run under
 from cosim.catalog.scenarios import paper_scenario
 from cosim.fmi.interfaces import CONTROLLER_FMU, DEFAULT_STEP, controller_from, controller_parameters
 from cosim.fmi.slave import TvcSlave

@@ -12,6 +12,7 @@ from pythonfmu import Fmi2Causality, Fmi2Variability, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+import cosim.fmi  # noqa: F401  first: refuses, in one line, a Python this code cannot run under
 from cosim.catalog.load import load_catalog
 from cosim.catalog.scenarios import paper_scenario
 from cosim.fmi.interfaces import DEFAULT_STEP, GIMBAL_MOTOR_FMU, MOTOR, motor_from, motor_parameters, parameter_values

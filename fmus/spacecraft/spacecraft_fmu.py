@@ -16,6 +16,7 @@ from pythonfmu import Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+import cosim.fmi  # noqa: F401  first: refuses, in one line, a Python this code cannot run under
 from cosim.catalog.scenarios import paper_scenario
 from cosim.fmi.interfaces import DEFAULT_STEP, SPACECRAFT_FMU, spacecraft_from, spacecraft_parameters
 from cosim.fmi.slave import StepDiscarded, TvcSlave
