@@ -106,8 +106,8 @@ def host_requirements(self_contained: bool) -> str:
                "This FMU carries no interpreter (build it with tvc-cosim build --self-contained for that).\n")
     return (f"Python: CPython {python} (built with {platform.python_version()}); numpy >= {numpy.__version__}.\n"
             f"{carried}"
-            f"Python hosts (fmpy, libcosimpy, ...) run it in their own interpreter: CPython 3.11 or newer with "
-            f"the GIL (3.12 and 3.13 tested), which must import numpy.\n"
+            f"Python hosts (fmpy, libcosimpy, ...) run it in their own interpreter: CPython 3.11 or newer "
+            f"(3.10 with tomli) with the GIL (3.12 and 3.13 tested), which must import numpy.\n"
             f"C hosts (linux64): the FMU loads the first Python {python} of\n"
             f"  1. ${LIBPYTHON_VARIABLE} (the path of a libpython{python}.so; the only one tried when set),\n"
             f"  2. resources/{BUNDLE}/ (self-contained builds),\n"
@@ -123,11 +123,11 @@ def write_documentation(folder: Path, script: Path, build_hash: str, self_contai
     summary = ast.get_docstring(ast.parse(script.read_text(encoding="utf-8"))) or script.stem
     python = ".".join(platform.python_version_tuple()[:2])
     rows = [("Python", f"C hosts: CPython {python} (built with {platform.python_version()}); Python hosts: "
-                       "CPython 3.11 or newer with the GIL"),
+                       "CPython 3.11 or newer with the GIL (3.10 with tomli)"),
             ("packages", f"numpy (built with {numpy.__version__}); the FMU carries its own copy of pythonfmu "
                          f"{pythonfmu.__version__} and of the tvc-cosim code it runs"),
             ("Python hosts", "fmpy, libcosimpy and other Python processes run it in their own interpreter "
-                             "(CPython 3.11 or newer with the GIL), which must import numpy"),
+                             "(CPython 3.11 or newer with the GIL, 3.10 with tomli), which must import numpy"),
             ("needsExecutionTool", "false: the code runs inside the host process, in an embedded interpreter; "
                                    "the interpreter is a runtime dependency like a shared library"),
             ("build hash", build_hash)]

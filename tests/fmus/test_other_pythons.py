@@ -2,8 +2,8 @@
 
 For each version found under pyenv, a venv with only ``pip install fmpy numpy`` (created once per session,
 in parallel) runs every FMU in a clean process (``-I``, empty working directory): under 3.12 and 3.13 the
-outputs of 20 steps equal those under this Python bit for bit; under 3.10, which the shipped code cannot
-run under, fmi2Instantiate fails with one fatal message holding the one-line refusal
+outputs of 20 steps equal those under this Python bit for bit; under 3.10 without the tomli package,
+which the shipped code cannot run under, fmi2Instantiate fails with one fatal message holding the one-line refusal
 (``cosim.fmi.host_python``) and the process lives on.
 """
 
@@ -109,17 +109,18 @@ def test_a_python_the_code_cannot_run_under_is_refused_in_one_line(fmus, venvs, 
         assert len(fatal) == 1 and len(result["messages"]) == 1, (name, result["messages"])
         refusal = fatal[0].split("\n")[-1]
         assert refusal == (
-            f'ImportError("this FMU is built for CPython 3.11 or newer with the GIL; the host runs CPython '
-            f'{there["python"]} ({venvs[minor]}): the FMU\'s code needs tomllib, new in 3.11; run it in a host '
-            'with such a Python")'), name
+            f'ImportError("this FMU is built for CPython 3.11 or newer (older with the tomli package) with the GIL; '
+            f'the host runs CPython {there["python"]} ({venvs[minor]}): the FMU\'s code needs tomllib, new in 3.11, '
+            'or the tomli package; run it in a host with such a Python")'), name
 
 
-@pytest.mark.parametrize("implementation, version, gil_disabled, problem", [
-    ("CPython", (3, 11), False, None),
-    ("CPython", (3, 13), False, None),
-    ("CPython", (3, 10), False, "the FMU's code needs tomllib, new in 3.11"),
-    ("CPython", (3, 13), True, "pythonfmu's compiled wrapper cannot run in a free-threaded build"),
-    ("PyPy", (3, 11), False, "pythonfmu's compiled wrapper runs only in CPython"),
+@pytest.mark.parametrize("implementation, version, gil_disabled, has_tomli, problem", [
+    ("CPython", (3, 11), False, False, None),
+    ("CPython", (3, 13), False, False, None),
+    ("CPython", (3, 10), False, False, "the FMU's code needs tomllib, new in 3.11, or the tomli package"),
+    ("CPython", (3, 10), False, True, None),            # tvc-cosim's own installation on 3.10 has tomli
+    ("CPython", (3, 13), True, False, "pythonfmu's compiled wrapper cannot run in a free-threaded build"),
+    ("PyPy", (3, 11), False, False, "pythonfmu's compiled wrapper runs only in CPython"),
 ])
-def test_what_an_interpreter_needs(implementation, version, gil_disabled, problem):
-    assert python_problem(implementation, version, gil_disabled) == problem
+def test_what_an_interpreter_needs(implementation, version, gil_disabled, has_tomli, problem):
+    assert python_problem(implementation, version, gil_disabled, has_tomli) == problem
