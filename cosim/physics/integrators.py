@@ -40,10 +40,13 @@ class StepRecord(NamedTuple):
 @np.errstate(over="ignore", invalid="ignore")
 def integrate_controlled(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray, t_end: float,
                          first_step: float, rtol: float, atol: float, max_step: float,
-                         *args: Any) -> StepRecord:
+                         *args: Any, controlled: int | None = None) -> StepRecord:
     """Integrate ``dx/dt = rhs(t, x, *args)`` from ``t`` to ``t_end`` [s] with the Dormand-Prince
     5(4) pair, each step accepted when its error estimate e satisfies
-    ``rms(e_i / (atol + rtol max(|x_i|, |x_new_i|))) <= 1`` (5th-order solution kept).
+    ``rms(e_i / (atol + rtol max(|x_i|, |x_new_i|))) <= 1`` (5th-order solution kept), i over the
+    first ``controlled`` states (None: all); the states after them are quadratures that feed nothing
+    back, integrated by the same steps without a say in their length (as CVODES' quadratures
+    without error control).
 
     ``first_step`` [s] is the step to try first (the previous call's ``next_step``); steps never
     exceed ``max_step`` [s]. A step shortened to end at ``t_end`` does not shorten the next
@@ -66,8 +69,8 @@ def integrate_controlled(rhs: Callable[..., np.ndarray], t: float, x: np.ndarray
         x_new = x + step * (_B @ k[:6])
         k[6] = rhs(t + step, x_new, *args)
         evaluations += 6
-        scale = atol + rtol * np.maximum(np.abs(x), np.abs(x_new))
-        error = float(np.sqrt(np.mean(np.square(step * (_E @ k) / scale))))
+        scale = atol + rtol * np.maximum(np.abs(x[:controlled]), np.abs(x_new[:controlled]))
+        error = float(np.sqrt(np.mean(np.square(step * (_E @ k)[:controlled] / scale))))
         if error <= 1.0:
             factor = _MAX_FACTOR if error == 0.0 else min(_MAX_FACTOR, _SAFETY * error ** -0.2)
             t, x = (t_end if last else t + step), x_new

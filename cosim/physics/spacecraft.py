@@ -20,13 +20,19 @@ Sign conventions (Eq 1):
 - J_drive = J_em N_g^2 [kg.m2] adds to the beta axis only (as in the paper's B_M); the rotor's own
   angular momentum J_em N_g beta_dot (~1e-4 of the nozzle's) is neglected, as in the paper.
 
-State vector of ``spacecraft_rhs`` (11 + 1):
-    x = [q0, q1, q2, q3, w_x, w_y, w_z, beta, beta_dot, h_rx, h_ry, dv_z]
+State vector of ``spacecraft_rhs`` (11 + 1, optionally + 2):
+    x = [q0, q1, q2, q3, w_x, w_y, w_z, beta, beta_dot, h_rx, h_ry, dv_z(, dv_x, dv_y)]
         q        quaternion of dcm_NB [-]
         w        omega_BN_B, body angular velocity [rad/s]
         beta     gimbal angle [rad];  beta_dot [rad/s]
         h_r      wheel momenta about body x, y [N.m.s]
         dv_z     velocity gained along Z_I, Eq 7 [m/s]
+        dv_x, dv_y  sideways velocity gained along X_I, Y_I [m/s] (SIDEWAYS_STATES)
+
+Delta-v and delta_FT follow the thrust vector, a_max n_N with n_N the thrust's unit vector in N
+(``delta_v_rate``); without a thrust-line angle error n is the nozzle axis and Eq 7 holds
+as written. dv_x, dv_y feed nothing back: they are quadratures, appended after the 12 states whose
+errors control an integrator's step, so that they leave the steps (and the paper's figures) as they are.
 """
 
 from __future__ import annotations
@@ -41,16 +47,18 @@ from cosim.physics.frames import (
     euler321_from_dcm,
     quaternion_from_euler321,
     quaternion_rate,
-    rot_x,
 )
 from cosim.physics.params import InitialState, SpacecraftParams
 
 STATE_NAMES = ("q0", "q1", "q2", "q3", "omega_x", "omega_y", "omega_z", "beta", "beta_dot",
                "h_rx", "h_ry", "dv_z")
 N_STATES = len(STATE_NAMES)
+#: Sideways Delta-v [m/s] along X_I, Y_I: optional quadrature states after the N_STATES
+SIDEWAYS_STATES = ("dv_x", "dv_y")
 
 
 Vec = tuple[float, float, float]
+Vec4 = tuple[float, float, float, float]
 Mat = tuple[Vec, Vec, Vec]
 
 
@@ -173,31 +181,50 @@ def accelerations(omega_BN_B: Vec, beta: float, beta_dot: float, h_rw_B: Vec, ta
     return _sum(z_body, _scale(-beta_ddot, z_coupling)), beta_ddot
 
 
-def thrust_deviation(dcm_NB: np.ndarray, beta: float) -> float:
-    """delta_FT [rad]: angle between the thrust axis and Z_I (Eq 7: acos(cos theta cos(phi + beta)))."""
-    cos_delta = dcm_NB[2, :] @ rot_x(beta)[:, 2]
+def thrust_deviation(dcm_NB: np.ndarray, beta: float, p: SpacecraftParams) -> float:
+    """delta_FT [rad]: angle between the thrust vector rot_x(beta) n (n = ``thrust_direction_n(p)``)
+    and Z_I (Eq 7: acos(cos theta cos(phi + beta)) when the thrust is along the nozzle axis)."""
+    cos_delta = dcm_NB[2, :] @ np.array(_rotated_x(thrust_direction_n(p), math.cos(beta), math.sin(beta)))
     return math.acos(max(-1.0, min(1.0, cos_delta)))
+
+
+def delta_v_rate(q: Vec4, beta: float, p: SpacecraftParams) -> Vec:
+    """d(dv)/dt [m/s^2] in N: a_max times the thrust's unit vector, from the quaternion ``q`` of
+    dcm_NB (any norm) and the gimbal angle ``beta`` [rad]; its z is Eq 7's a_max cos(delta_FT)."""
+    q0, q1, q2, q3 = q
+    norm2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3
+    c, s = math.cos(beta), math.sin(beta)
+    nx, ny, nz = thrust_direction_n(p)
+    ny, nz = c * ny - s * nz, s * ny + c * nz            # rot_x(beta) @ n: body components
+    # the rows of dcm_NB times norm2 (frames.dcm_from_quaternion), dotted with the body thrust axis
+    k = p.a_max / norm2
+    return (k * ((q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3) * nx + 2 * (q1 * q2 - q0 * q3) * ny
+                 + 2 * (q1 * q3 + q0 * q2) * nz),
+            k * (2 * (q1 * q2 + q0 * q3) * nx + (q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3) * ny
+                 + 2 * (q2 * q3 - q0 * q1) * nz),
+            p.a_max * (((q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * nz + 2 * (q2 * q3 + q0 * q1) * ny
+                        + 2 * (q1 * q3 - q0 * q2) * nx) / norm2))
 
 
 def spacecraft_rhs(t: float, x: np.ndarray, M_ox: float, tau_rx: float, tau_ry: float,
                    p: SpacecraftParams) -> np.ndarray:
-    """Time derivative of the spacecraft state (module docstring), inputs held constant.
+    """Time derivative of the spacecraft state (module docstring), inputs held constant; ``x`` has
+    N_STATES entries, or N_STATES + 2 with the sideways Delta-v, and the derivative as many.
 
     M_ox [N.m] gimbal torque on the nozzle; tau_rx, tau_ry [N.m] wheel torques on the body.
     """
-    q0, q1, q2, q3, w_x, w_y, w_z, beta, beta_dot, h_rx, h_ry, _ = x.tolist()
+    q0, q1, q2, q3, w_x, w_y, w_z, beta, beta_dot, h_rx, h_ry = x[:N_STATES - 1].tolist()
     omega = (w_x, w_y, w_z)
     omega_dot, beta_ddot = accelerations(omega, beta, beta_dot, (h_rx, h_ry, 0.0),
                                          (tau_rx, tau_ry, 0.0), M_ox, p)
-    norm2 = q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3     # Z_I row of dcm_NB, dotted with the nozzle axis
-    cos_delta = ((q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3) * math.cos(beta)
-                 - 2 * (q2 * q3 + q0 * q1) * math.sin(beta)) / norm2
+    dv_rate = delta_v_rate((q0, q1, q2, q3), beta, p)
+    sideways = dv_rate[:2] if x.size > N_STATES else ()
     return np.array([*quaternion_rate((q0, q1, q2, q3), omega), *omega_dot, beta_dot, beta_ddot,
-                     -tau_rx, -tau_ry, p.a_max * cos_delta])
+                     -tau_rx, -tau_ry, dv_rate[2], *sideways])
 
 
 def initial_state(init: InitialState) -> np.ndarray:
-    """State vector of ``spacecraft_rhs`` from an InitialState (dv_z = 0)."""
+    """State vector of ``spacecraft_rhs`` from an InitialState (dv_z = 0), without the sideways states."""
     x = np.zeros(N_STATES)
     x[0:4] = quaternion_from_euler321(init.phi, init.theta, init.psi)
     x[4:7] = init.omega_BN_B
@@ -217,16 +244,17 @@ class SpacecraftOutputs(NamedTuple):
     beta_dot: float   # [rad/s]
     h_rx: float       # [N.m.s]
     h_ry: float       # [N.m.s]
-    delta_FT: float   # [rad] thrust deviation from Z_I (Eq 7)
+    delta_FT: float   # [rad] deviation of the thrust vector from Z_I (Eq 7)
     dv_z: float       # [m/s]
 
 
-def outputs(x: np.ndarray) -> SpacecraftOutputs:
-    """Euler angles, rates, gimbal, wheels, thrust deviation and delta-v of state ``x``."""
+def outputs(x: np.ndarray, p: SpacecraftParams) -> SpacecraftOutputs:
+    """Euler angles, rates, gimbal, wheels, thrust deviation (thrust direction of ``p``) and dv_z of
+    state ``x``."""
     dcm_NB = dcm_from_quaternion(x[0:4])
     phi, theta, psi = euler321_from_dcm(dcm_NB)
     return SpacecraftOutputs(phi, theta, psi, x[4:7].copy(), float(x[7]), float(x[8]),
-                             float(x[9]), float(x[10]), thrust_deviation(dcm_NB, x[7]), float(x[11]))
+                             float(x[9]), float(x[10]), thrust_deviation(dcm_NB, x[7], p), float(x[11]))
 
 
 def offset_disturbance(p: SpacecraftParams) -> tuple[float, float]:

@@ -3,7 +3,9 @@
 The same ``cosim.physics`` functions as the FMUs, composed with instantaneous coupling: at every
 right-hand-side evaluation the controller reads the current state, the motor the current
 voltage command and gimbal rate. Integrated with scipy's DOP853 (explicit Runge-Kutta 8(5,3)),
-rtol = 1e-10, atol = 1e-10 by default; ``success`` is checked.
+rtol = 1e-10, atol = 1e-10 by default; ``success`` is checked. The sideways Delta-v dv_x, dv_y
+feeds nothing back and stays out of the ODE (and its step control): it is integrated afterwards by
+Gauss-Legendre quadrature of ``spacecraft.delta_v_rate`` over the solver's dense output.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from cosim.reference.armature import ArmatureMotor
 from cosim.reference.trajectory import SIGNALS, Trajectory
 
 METHOD = "DOP853"
+#: Gauss-Legendre nodes per interval between the solver's steps and the samples (exact to degree 9)
+QUADRATURE_NODES = 5
 RTOL = 1e-10
 ATOL = 1e-10
 
@@ -56,7 +60,7 @@ class _ClosedLoop:
             x0 = np.append(x0, self.armature.i_a0)
         if not self.estimated:
             return x0
-        y = spacecraft.outputs(x0)
+        y = spacecraft.outputs(x0, self.sc)
         X = np.array([y.phi, y.theta, y.omega_BN_B[0], y.omega_BN_B[1], y.beta, y.beta_dot])
         return np.concatenate([x0, -self.L @ X])     # disturbance estimate 0 at t = 0
 
@@ -64,7 +68,7 @@ class _ClosedLoop:
         """(dx/dt, spacecraft outputs, drive outputs, wheel torques, disturbance used by Eq 12)."""
         s, ctrl = self.scenario, self.scenario.controller
         xs = x[:spacecraft.N_STATES]
-        y = spacecraft.outputs(xs)
+        y = spacecraft.outputs(xs, self.sc)
         X = np.array([y.phi, y.theta, y.omega_BN_B[0], y.omega_BN_B[1], y.beta, y.beta_dot])
         V_command = controller.voltage_command(X, ctrl)
         if self.armature:
@@ -99,18 +103,35 @@ def simulate_reference(scenario: Scenario, t_eval: np.ndarray | None = None,
     if t_eval is None:
         t_eval = np.linspace(0.0, scenario.T_b, round(scenario.T_b / 5e-3) + 1)
     sol = solve_ivp(lambda t, x: loop.evaluate(t, x)[0], (0.0, scenario.T_b), loop.initial_state(),
-                    method="LSODA" if armature else METHOD, t_eval=t_eval, rtol=rtol, atol=atol)
+                    method="LSODA" if armature else METHOD, t_eval=t_eval, rtol=rtol, atol=atol, dense_output=True)
     if not sol.success:
         raise ReferenceIntegrationError(f"reference integration failed at t = {sol.t[-1]:.6g} s: {sol.message}")
     if armature and np.max(np.abs(sol.y[spacecraft.N_STATES])) >= armature.i_max:
         raise ReferenceIntegrationError(f"the armature current reaches i_max = {armature.i_max:g} A, whose "
                                         "limiter the reference does not model")
+    dv_x, dv_y = _sideways_delta_v(sol.sol, sol.t, loop.sc)
     rows = []
-    for tk, x in zip(sol.t, sol.y.T):
+    for tk, x, *sideways in zip(sol.t, sol.y.T, dv_x, dv_y):
         dx, y, drive, (tau_rx, tau_ry), tau_d = loop.evaluate(tk, x)
         rows.append((y.phi, y.theta, y.psi, *y.omega_BN_B, y.beta, y.beta_dot, dx[8], y.h_rx, y.h_ry,
-                     y.delta_FT, y.dv_z, drive.V, drive.omega_em, drive.tau_em, drive.current,
+                     y.delta_FT, y.dv_z, *sideways, drive.V, drive.omega_em, drive.tau_em, drive.current,
                      drive.M_ox, tau_rx, tau_ry, *tau_d))
     signals = dict(zip(SIGNALS, np.array(rows).T))
     signals["psi"] = np.unwrap(signals["psi"])
     return Trajectory(sol.t, signals)
+
+
+def _sideways_delta_v(dense, t: np.ndarray, sc) -> tuple[np.ndarray, np.ndarray]:
+    """dv_x, dv_y [m/s] at the times ``t`` [s]: the integral from t[0] of the X_I, Y_I components of
+    ``spacecraft.delta_v_rate`` along the dense output ``dense``, on every interval between its steps
+    and the samples."""
+    edges = np.union1d(dense.ts, t)
+    nodes, weights = np.polynomial.legendre.leggauss(QUADRATURE_NODES)
+    half = np.diff(edges)[:, None] / 2.0
+    times = (edges[:-1, None] + half * (nodes + 1.0)).ravel()
+    states = dense(times)
+    rates = np.array([spacecraft.delta_v_rate(tuple(x[0:4]), x[7], sc)[:2] for x in states.T])
+    per_interval = (rates.reshape(len(edges) - 1, QUADRATURE_NODES, 2) * weights[None, :, None]).sum(axis=1)
+    accumulated = np.vstack([np.zeros(2), np.cumsum(per_interval * half, axis=0)])
+    at_t = accumulated[np.searchsorted(edges, t)]
+    return at_t[:, 0], at_t[:, 1]

@@ -13,6 +13,7 @@ SIGNALS = {
     "omega_x": "rad/s", "omega_y": "rad/s", "omega_z": "rad/s",
     "beta": "rad", "beta_dot": "rad/s", "beta_ddot": "rad/s2",
     "h_rx": "N.m.s", "h_ry": "N.m.s", "delta_FT": "rad", "dv_z": "m/s",
+    "dv_x": "m/s", "dv_y": "m/s",               # sideways Delta-v along X_I, Y_I
     "V": "V", "omega_em": "rad/s", "tau_em": "N.m", "current": "A", "M_ox": "N.m",
     "tau_rx": "N.m", "tau_ry": "N.m",
     "tau_dx_rw": "N.m", "tau_dy_rw": "N.m",     # disturbance used by Eq 12 (known or estimated)

@@ -1,7 +1,8 @@
 """Spacecraft FMU: body + gimbaled nozzle + two reaction wheels (paper Eq 1-2, 6-8).
 
 A thin FMI 2.0 co-simulation wrapper around ``cosim.physics.spacecraft``: the 12-state vector
-of ``spacecraft_rhs`` is integrated over each communication step with the error-controlled
+of ``spacecraft_rhs``, with the sideways Delta-v dv_x, dv_y appended as quadratures outside the
+error test, is integrated over each communication step with the error-controlled
 Dormand-Prince 5(4) pair (``cosim.physics.integrators.integrate_controlled``, relative and
 absolute tolerance ``tolerance``), the inputs held (zero-order hold). The internal step is carried
 from one communication step to the next and is part of the FMU state, so that a rolled-back step
@@ -12,6 +13,7 @@ there. The outputs have no direct feed-through. See docs/fmus/spacecraft.md.
 import warnings
 from dataclasses import replace
 
+import numpy as np
 from pythonfmu import Fmi2Causality, Fmi2Variability, Integer
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
@@ -22,7 +24,7 @@ from cosim.fmi.interfaces import DEFAULT_STEP, SPACECRAFT_FMU, spacecraft_from, 
 from cosim.fmi.slave import StepDiscarded, TvcSlave
 from cosim.physics.integrators import integrate_controlled
 from cosim.physics.params import ParameterError, Scenario
-from cosim.physics.spacecraft import STATE_NAMES, initial_state, outputs, spacecraft_rhs
+from cosim.physics.spacecraft import N_STATES, SIDEWAYS_STATES, STATE_NAMES, initial_state, outputs, spacecraft_rhs
 
 _INTEGRATION = (
     ("tolerance", "1", 1e-6, "relative and absolute error tolerance of each internal step"),
@@ -47,8 +49,10 @@ _OUTPUTS = (
     ("beta_dot", "rad/s", "gimbal rate"),
     ("h_rx", "N.m.s", "wheel momentum about body x"),
     ("h_ry", "N.m.s", "wheel momentum about body y"),
-    ("delta_FT", "rad", "angle between the thrust axis and Z_I (Eq 7)"),
-    ("dv_z", "m/s", "velocity gained along Z_I (Eq 7)"),
+    ("delta_FT", "rad", "angle between the thrust vector and Z_I (Eq 7)"),
+    ("dv_z", "m/s", "velocity gained along Z_I (Eq 7, along the thrust vector)"),
+    ("dv_x", "m/s", "velocity gained along X_I (sideways, along the thrust vector)"),
+    ("dv_y", "m/s", "velocity gained along Y_I (sideways, along the thrust vector)"),
 )
 
 
@@ -66,7 +70,7 @@ class Spacecraft(TvcSlave):
                                          for p in SPACECRAFT_FMU), *_INTEGRATION])
         self._burn, initial = spacecraft_from(defaults)
         self._coast = replace(self._burn, F_T=0.0)
-        self._x = initial_state(initial)
+        self._x = _with_sideways(initial_state(initial))
         self._next_step = _FIRST_STEP
         self.rhs_evaluations, self.rejected_steps = 0, 0
         for name, description in (("rhs_evaluations", "right-hand-side evaluations since initialization"),
@@ -93,17 +97,18 @@ class Spacecraft(TvcSlave):
     def initialize_state(self):
         self._burn, initial = spacecraft_from(vars(self))
         self._coast = replace(self._burn, F_T=0.0)
-        self._x = initial_state(initial)
+        self._x = _with_sideways(initial_state(initial))
         self._next_step = min(_FIRST_STEP, self.max_internal_step)
         self.rhs_evaluations, self.rejected_steps = 0, 0
 
     def update_outputs(self):
-        y = outputs(self._x)
+        y = outputs(self._x, self._burn)
         self.phi, self.theta, self.psi = y.phi, y.theta, y.psi
         self.omega_x, self.omega_y, self.omega_z = (float(w) for w in y.omega_BN_B)
         self.beta, self.beta_dot = y.beta, y.beta_dot
         self.h_rx, self.h_ry = y.h_rx, y.h_ry
         self.delta_FT, self.dv_z = y.delta_FT, y.dv_z
+        self.dv_x, self.dv_y = (float(v) for v in self._x[N_STATES:])
 
     def advance(self, current_time, step_size):
         end = current_time + step_size
@@ -113,12 +118,19 @@ class Spacecraft(TvcSlave):
                 try:
                     record = integrate_controlled(spacecraft_rhs, start, self._x, stop, self._next_step,
                                                   self.tolerance, self.tolerance, self.max_internal_step,
-                                                  self.M_ox, self.tau_rx, self.tau_ry, params)
+                                                  self.M_ox, self.tau_rx, self.tau_ry, params,
+                                                  controlled=N_STATES)
                 except ValueError as err:
-                    state = ", ".join(f"{name} = {value:.9g}" for name, value in zip(STATE_NAMES, self._x))
+                    names = STATE_NAMES + SIDEWAYS_STATES
+                    state = ", ".join(f"{name} = {value:.9g}" for name, value in zip(names, self._x))
                     raise StepDiscarded(f"the internal integration over [{start!r}, {stop!r}] s failed: {err}; "
                                         f"state at t = {start!r} s: {state}") from None
                 self._x, self._next_step = record.x, record.next_step
                 self.rhs_evaluations += record.evaluations
                 self.rejected_steps += record.rejected
         return True
+
+
+def _with_sideways(x):
+    """The state ``x`` with the sideways Delta-v dv_x = dv_y = 0 appended."""
+    return np.concatenate([x, np.zeros(len(SIDEWAYS_STATES))])

@@ -21,7 +21,7 @@ NAMES = ["spacecraft", "gimbal_motor", "controller"]
 # output -> direct feed-through inputs (the contract with the master)
 DEPENDENCIES = {
     "spacecraft": {name: [] for name in ("phi", "theta", "psi", "omega_x", "omega_y", "omega_z", "beta",
-                                         "beta_dot", "h_rx", "h_ry", "delta_FT", "dv_z")},
+                                         "beta_dot", "h_rx", "h_ry", "delta_FT", "dv_z", "dv_x", "dv_y")},
     "gimbal_motor": {"M_ox": ["V_cmd", "beta_dot"], "current": ["V_cmd", "beta_dot"], "omega_em": ["beta_dot"],
                      "tau_em": ["V_cmd", "beta_dot"], "V": ["V_cmd"]},
     "controller": {"V_cmd": ["phi", "theta", "omega_x", "omega_y", "beta", "beta_dot"],

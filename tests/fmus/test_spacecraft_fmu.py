@@ -38,7 +38,7 @@ INITIAL = InitialState(phi=0.05, theta=-0.03, psi=3.1, omega_BN_B=(0.1, -0.05, 6
 
 
 def _row(x: np.ndarray) -> list[float]:
-    y = outputs(x)
+    y = outputs(x, PARAMS)
     return [y.phi, y.theta, y.psi, *map(float, y.omega_BN_B), y.beta, y.beta_dot, y.h_rx, y.h_ry,
             y.delta_FT, y.dv_z]
 

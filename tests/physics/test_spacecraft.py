@@ -8,6 +8,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.physics import spacecraft
+from cosim.physics.integrators import integrate_controlled
 from cosim.physics.params import InitialState, SpacecraftParams
 from tests.physics.support import angular_momentum_N, kinetic_energy
 
@@ -91,7 +92,7 @@ def test_thrust_deviation_is_papers_formula():
     for phi, theta, psi, beta in rng.uniform(-0.5, 0.5, size=(20, 4)):
         dcm = dcm_from_quaternion(quaternion_from_euler321(phi, theta, psi))
         expected = math.acos(math.cos(theta) * math.cos(phi + beta))
-        assert spacecraft.thrust_deviation(dcm, beta) == pytest.approx(expected, rel=1e-10)
+        assert spacecraft.thrust_deviation(dcm, beta, SpacecraftParams()) == pytest.approx(expected, rel=1e-10)
 
 
 def test_published_body_inertia_warns_and_strict_mode_rejects():
@@ -124,3 +125,32 @@ def test_thrust_direction_defaults_to_nozzle_z_and_tilts_with_the_nozzle():
     assert geometry(0.3 + eps, p).thrust_axis == pytest.approx(geometry(0.3, tilted).thrust_axis)
     with pytest.raises(ParameterError, match="thrust_dir_xy"):
         replace(p, thrust_dir_xy=(0.8, 0.7)).validate()
+
+
+def test_tilted_thrust_line_without_rotation_against_the_closed_form():
+    """Thrust tilted in the nozzle frame, its torques on the body and the hinge cancelled by a couple
+    and the drive, so nothing rotates: integrated over 2 s (the FMU's integrator, sideways states
+    outside the error test), delta_FT stays the tilt asin(|xy|) and the Delta-v is a_max t along
+    the tilted direction, in all three components."""
+    tilt = (0.03, -0.02)                                  # nozzle x, y of the thrust's unit vector
+    p = replace(SpacecraftParams(), thrust_dir_xy=tilt)
+    g = spacecraft.geometry(0.0, p)
+    tau_dx, tau_dy = spacecraft.offset_disturbance(p)
+    p = replace(p, tau_couple_B=(-tau_dx, -tau_dy, 0.0))
+    M_ox = -(p.M / p.m_n * (g.c[1] * g.F[2] - g.c[2] * g.F[1]))   # the thrust's hinge torque, rho_T = 0
+    x0 = np.concatenate([spacecraft.initial_state(InitialState(omega_BN_B=(0.0, 0.0, 0.0))), np.zeros(2)])
+    record = integrate_controlled(spacecraft.spacecraft_rhs, 0.0, x0, 2.0, 1e-3, 1e-10, 1e-10, 0.1,
+                                  M_ox, 0.0, 0.0, p, controlled=spacecraft.N_STATES)
+    direction = np.array([tilt[0], tilt[1], math.sqrt(1.0 - tilt[0] ** 2 - tilt[1] ** 2)])
+    np.testing.assert_allclose(record.x[4:9], 0.0, atol=1e-12)             # no rotation, no gimbal motion
+    np.testing.assert_allclose(record.x[[12, 13, 11]], p.a_max * 2.0 * direction, rtol=1e-9)
+    assert spacecraft.outputs(record.x, p).delta_FT == pytest.approx(math.asin(math.hypot(*tilt)), rel=1e-9)
+    assert spacecraft.spacecraft_rhs(0.0, x0[:12], M_ox, 0.0, 0.0, p).size == spacecraft.N_STATES
+
+
+def test_tilt_changes_nothing_but_the_thrust_direction_when_untilted():
+    """Without a tilt the thrust deviation is the paper's acos(cos theta cos(phi + beta))."""
+    p = SpacecraftParams()
+    x = spacecraft.initial_state(InitialState(phi=0.03, theta=-0.02, psi=0.4, omega_BN_B=(0.0, 0.0, 0.0),
+                                              beta=0.01, beta_dot=0.0))
+    assert spacecraft.outputs(x, p).delta_FT == pytest.approx(np.arccos(np.cos(-0.02) * np.cos(0.04)), rel=1e-9)
