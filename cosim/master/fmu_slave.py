@@ -31,6 +31,7 @@ from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2Ca
 from fmpy.logging import addLoggerProxy
 
 from cosim.master.errors import FMI_STATUS, FmuCallError, FmuTerminated
+from cosim.master.graph import declared_dependencies
 
 WARNING, DISCARD, FATAL = 1, 2, 4
 #: The FMI value kind of each variable type the coupling exchanges, its C type and conversion.
@@ -97,12 +98,8 @@ class FmuSlave:
         self._initialized = False
         self.can_get_set_state = bool(self.md.coSimulation.canGetAndSetFMUstate)
         self.can_vary_step = bool(self.md.coSimulation.canHandleVariableCommunicationStepSize)
-        inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
         #: output -> the inputs its modelDescription says it depends on directly (all if it says nothing)
-        self.declared_feedthrough = {
-            o.variable.name: set(inputs) if o.dependencies is None else {d.name for d in o.dependencies
-                                                                         if d.causality == "input"}
-            for o in self.md.outputs}
+        self.declared_feedthrough = declared_dependencies(self.md)
         self.has_feedthrough = any(self.declared_feedthrough.values())
         self.types = {v.name: v.type for v in self.md.modelVariables}
 

@@ -4,6 +4,8 @@ depends on every input)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
+
 from cosim.master.errors import AlgebraicLoopError
 from cosim.master.system import System
 
@@ -17,18 +19,30 @@ def execution_order(system: System, descriptions: dict) -> list[str]:
     return order_components(list(system.components), system.connections, declared_feeds(descriptions))
 
 
+def declared_dependencies(md) -> dict[str, list[str]]:
+    """Output -> the inputs fmpy's ModelDescription ``md`` declares it to depend on directly (every
+    input where it declares nothing)."""
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    return {o.variable.name: inputs if o.dependencies is None else [d.name for d in o.dependencies
+                                                                    if d.causality == "input"]
+            for o in md.outputs}
+
+
+def feeds_of(dependencies: Mapping[str, Mapping[str, Iterable[str]]]) -> dict[tuple[str, str], list[str]]:
+    """(component, input) -> the outputs of that component that depend on the input directly, from
+    component -> output -> inputs."""
+    feeds = {}
+    for name, outputs in dependencies.items():
+        for output, inputs in outputs.items():
+            for dep in inputs:
+                feeds.setdefault((name, dep), []).append(output)
+    return feeds
+
+
 def declared_feeds(descriptions: dict) -> dict[tuple[str, str], list[str]]:
     """(component, input) -> the outputs of that component its modelDescription declares to
     depend on the input directly."""
-    feeds = {}
-    for name, md in descriptions.items():
-        inputs = [v.name for v in md.modelVariables if v.causality == "input"]
-        for output in md.outputs:
-            deps = (inputs if output.dependencies is None
-                    else [d.name for d in output.dependencies if d.causality == "input"])
-            for dep in deps:
-                feeds.setdefault((name, dep), []).append(output.variable.name)
-    return feeds
+    return feeds_of({name: declared_dependencies(md) for name, md in descriptions.items()})
 
 
 def order_components(components: list[str], connections, feeds: dict[tuple[str, str], list[str]]) -> list[str]:

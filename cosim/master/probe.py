@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 from cosim.master.coupling import Coupling
-from cosim.master.graph import order_components
+from cosim.master.graph import feeds_of, order_components
 
 
 def measure(coupling: Coupling) -> dict[str, dict[str, set[str]]]:
@@ -77,15 +77,15 @@ def adopt(coupling: Coupling, measured: dict[str, dict[str, set[str]]]) -> list[
     missing = undeclared(coupling, measured)
     if not missing:
         return []
-    feeds: dict[tuple[str, str], list[str]] = {}
+    dependencies = {}
     for name in coupling.order:
-        slave = coupling.slaves[name]
-        declared = getattr(slave, "declared_feedthrough", None)
-        every_input = {o: set(coupling.inputs[name]) for o in coupling.outputs[name]}
-        for output, inputs in (every_input if declared is None else declared).items():
-            for i in set(inputs) | measured.get(name, {}).get(output, set()):
-                feeds.setdefault((name, i), []).append(output)
-    coupling.order = order_components(coupling.order, coupling.connections, feeds)
+        declared = getattr(coupling.slaves[name], "declared_feedthrough", None)
+        if declared is None:                     # a slave that says nothing depends on every input
+            declared = dict.fromkeys(coupling.outputs[name], coupling.inputs[name])
+        found = measured.get(name, {})
+        dependencies[name] = {output: [*inputs, *sorted(found.get(output, set()) - set(inputs))]
+                              for output, inputs in declared.items()}
+    coupling.order = order_components(coupling.order, coupling.connections, feeds_of(dependencies))
     coupling.feedthrough.update(n for n, _, _ in missing)
     return [f"component {n!r}: output {o!r} depends directly on input {i!r} (measured before the first step), "
             f"which its modelDescription does not declare; the master orders and propagates by the measured "
