@@ -153,13 +153,7 @@ class AdaptiveCoupling:
         self.order_in_use = len(self.history) - 1
         held = self._extrapolate([t + g * h for g in _GAUSS]) if self.order_in_use else self.history[-1][1]
         current = self.history[-1][1]
-        for n in coupling.order:
-            coupling.set_inputs(n, np.where(self.smooth[n], held[n], current[n]).tolist())
-            coupling.do_step[n](t, h)
-        coupling.latest = {n: coupling.read[n]() for n in coupling.order}
-        self.non_finite = coupling.first_non_finite()
-        coupling.refresh(self.feedthrough)     # t + h values through direct feed-through
-        self._end = self._actual()
+        self._end = self._step(t, h, held)
         judged, self._jump, saved = self._end, None, self._saved_latest
         sampled_now = [n for n in self.sampled if coupling.latest[n] != saved[n]]
         switched = {n: changed for n in coupling.order if n not in self.sampled
@@ -179,6 +173,20 @@ class AdaptiveCoupling:
         predicted = self._extrapolate([t + h]) if self.order_in_use else current
         return self._scaled_difference(predicted, judged)
 
+    def _step(self, t: float, h: float, held: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Step every slave from t over h [s] with its smooth inputs at ``held`` (the others at their
+        actual values at t), read the outputs, and return the actual inputs at t + h after the
+        feed-through pass; ``non_finite`` names an output that became NaN or infinite, before
+        that pass spreads it."""
+        coupling, current = self.coupling, self.history[-1][1]
+        for n in coupling.order:
+            coupling.set_inputs(n, np.where(self.smooth[n], held[n], current[n]).tolist())
+            coupling.do_step[n](t, h)
+        coupling.latest = {n: coupling.read[n]() for n in coupling.order}
+        self.non_finite = coupling.first_non_finite()
+        coupling.refresh(self.feedthrough)     # t + h values through direct feed-through
+        return self._actual()
+
     def _old_discrete(self, n: str, values: list[float], switched: Mapping[str, list[int]]) -> list[float]:
         """``values`` of n's outputs with those of its discrete outputs that ``switched`` over the
         step set back to their values before it."""
@@ -193,21 +201,23 @@ class AdaptiveCoupling:
         error = 0.0
         for n in self.coupling.order:
             if self.smooth[n].any():
-                scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(actual[n]))
-                worst = float(np.max(np.abs(expected[n] - actual[n])[self.smooth[n]] / scale[self.smooth[n]]))
+                worst = float(np.max(self._scaled(n, expected, actual)))
                 if not math.isfinite(worst):
                     return math.inf
                 error = max(error, worst)
         return error
 
+    def _scaled(self, n: str, expected: dict[str, np.ndarray], actual: dict[str, np.ndarray]) -> np.ndarray:
+        """|expected - actual| of n's smooth inputs, each scaled by atol + rtol * max(peak, |actual|)."""
+        scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(actual[n]))
+        return np.abs(expected[n] - actual[n])[self.smooth[n]] / scale[self.smooth[n]]
+
     def worst_input(self, expected: dict[str, np.ndarray], actual: dict[str, np.ndarray]) -> tuple[str, str]:
         """(component, input) with the largest scaled difference of ``_scaled_difference``."""
         scores = {}
         for n in self.coupling.order:
-            scale = self.control.atol + self.control.rtol * np.maximum(self.peak[n], np.abs(actual[n]))
-            for j, score in enumerate(np.abs(expected[n] - actual[n]) / scale):
-                if self.smooth[n][j]:
-                    scores[(n, self.coupling.inputs[n][j])] = score
+            smooth_inputs = [name for name, smooth in zip(self.coupling.inputs[n], self.smooth[n]) if smooth]
+            scores.update(zip(((n, name) for name in smooth_inputs), self._scaled(n, expected, actual)))
         return max(scores, key=scores.get)
 
     def iterate(self, t: float, h: float, states: Mapping) -> tuple[float, tuple[str, str] | None]:
@@ -217,19 +227,12 @@ class AdaptiveCoupling:
         scaled change of the t + h values at the last of at most ``ITERATIONS`` iterations
         (<= 1: converged; the step then stands as the attempt it replaces) and, if it did not
         converge, the (component, input) that moved most."""
-        coupling, slaves = self.coupling, self.coupling.slaves
-        current, end = self.history[-1][1], self._end
+        coupling, current, end = self.coupling, self.history[-1][1], self._end
         change = math.inf
         for _ in range(ITERATIONS):
             for n in coupling.order:
-                slaves[n].set_state(states[n])
-            for n in coupling.order:
-                coupling.set_inputs(n, np.where(self.smooth[n], 0.5 * (current[n] + end[n]), current[n]).tolist())
-                coupling.do_step[n](t, h)
-            coupling.latest = {n: coupling.read[n]() for n in coupling.order}
-            self.non_finite = coupling.first_non_finite()
-            coupling.refresh(self.feedthrough)
-            previous, end = end, self._actual()
+                coupling.slaves[n].set_state(states[n])
+            previous, end = end, self._step(t, h, {n: 0.5 * (current[n] + end[n]) for n in coupling.order})
             change = self._scaled_difference(previous, end)
             if change <= 1.0 or not math.isfinite(change):
                 break
