@@ -38,7 +38,7 @@ UNSTAMPED = "unstamped"
 _NOT_STATE = frozenset({
     "vars", "log_queue", "instance_name", "resources", "visible", "guid", "author",
     "license", "version", "copyright", "modelName", "description", "default_experiment",
-    "build_hash", "package_dir", "_depends_on", "_initial_depends_on",
+    "build_hash", "package_dir", "_depends_on", "_initial_depends_on", "_real_input_variables",
 })
 
 
@@ -390,9 +390,12 @@ class TvcSlave(Fmi2Slave):
             self._outputs_stale = False
 
     def _real_inputs(self) -> list[tuple[str, float]]:
-        """(name, value) of every Real input."""
-        return [(v.name, v.getter()) for v in self.vars.values()
-                if isinstance(v, UnitReal) and v.causality == Fmi2Causality.input]
+        """(name, value) of every Real input (the variables found once, at the first call: every
+        variable is registered by then; a scan of all of them at each step and read cost 30 us)."""
+        if "_real_input_variables" not in self.__dict__:
+            self._real_input_variables = tuple(v for v in self.vars.values()
+                                               if isinstance(v, UnitReal) and v.causality == Fmi2Causality.input)
+        return [(v.name, v.getter()) for v in self._real_input_variables]
 
     def _non_finite_inputs(self) -> list[str]:
         """``name = value unit`` of every Real input that is not finite."""
