@@ -130,7 +130,8 @@ def _sideways_delta_v(dense, t: np.ndarray, sc) -> tuple[np.ndarray, np.ndarray]
     half = np.diff(edges)[:, None] / 2.0
     times = (edges[:-1, None] + half * (nodes + 1.0)).ravel()
     states = dense(times)
-    rates = np.array([spacecraft.delta_v_rate(tuple(x[0:4]), x[7], sc)[:2] for x in states.T])
+    # plain floats, not numpy scalars: the same IEEE arithmetic, ten times faster in Python
+    rates = np.array([spacecraft.delta_v_rate(x[0:4], x[7], sc)[:2] for x in states.T.tolist()])
     per_interval = (rates.reshape(len(edges) - 1, QUADRATURE_NODES, 2) * weights[None, :, None]).sum(axis=1)
     accumulated = np.vstack([np.zeros(2), np.cumsum(per_interval * half, axis=0)])
     at_t = accumulated[np.searchsorted(edges, t)]
