@@ -30,7 +30,14 @@ from pythonfmu.builder import FmuBuilder
 
 from cosim.fmi.slave import STAMP_FILE
 from cosim.tools.cache import file_lock
-from cosim.tools.launcher import BUNDLE, LIBPYTHON_VARIABLE, compile_launcher, install_launcher, supported
+from cosim.tools.launcher import (
+    BUNDLE,
+    LIBPYTHON_VARIABLE,
+    compile_launcher,
+    install_launcher,
+    python_version,
+    supported,
+)
 from cosim.tools.manifest import (
     MANIFEST_FILE,
     build_stamp,
@@ -100,7 +107,7 @@ REQUIREMENTS_FILE = "host_requirements.txt"
 def host_requirements(self_contained: bool) -> str:
     """The text of ``documentation/host_requirements.txt``: the Python and numpy the FMU needs, where
     it looks for them in a C host, and how to point it at another interpreter (docs/fmus/hosts.md)."""
-    python = ".".join(platform.python_version_tuple()[:2])
+    python = python_version()
     carried = (f"This FMU carries its own CPython {python} and numpy {numpy.__version__} in resources/{BUNDLE}/: "
                f"a C host on Linux x86_64 needs nothing else installed.\n" if self_contained else
                "This FMU carries no interpreter (build it with tvc-cosim build --self-contained for that).\n")
@@ -121,7 +128,7 @@ def write_documentation(folder: Path, script: Path, build_hash: str, self_contai
     """``folder/index.html``: what the FMU of ``script`` is and what it needs from its host; beside it
     ``host_requirements.txt`` (:func:`host_requirements`)."""
     summary = ast.get_docstring(ast.parse(script.read_text(encoding="utf-8"))) or script.stem
-    python = ".".join(platform.python_version_tuple()[:2])
+    python = python_version()
     rows = [("Python", f"C hosts: CPython {python} (built with {platform.python_version()}); Python hosts: "
                        "CPython 3.11 or newer with the GIL (3.10 with tomli)"),
             ("packages", f"numpy (built with {numpy.__version__}); the FMU carries its own copy of pythonfmu "
