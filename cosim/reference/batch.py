@@ -13,6 +13,11 @@ are integrated in lockstep (``lockstep``: scipy's DOP853, each run with its own 
 its own error norm at rtol, atol, as if alone); the sideways Delta-v dv_x, dv_y are states
 there, outside the error norm, instead of the quadrature of a single run.
 
+Stragglers continue alone: a run that the lockstep hands back (a stiff phase would hold the whole
+batch for it, ``lockstep`` module docstring) goes on from its state with solve_ivp's LSODA at the
+same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states.
+STRAGGLER_FRACTION is measured in docs/physics.md "Batch reference".
+
 A run that fails (its step too small, e.g. not finite) returns its exception in its place and the
 others go on; an exception of the whole batch (e.g. parameters that cannot be stacked) splits it
 in halves, integrated again, down to single runs.
@@ -24,16 +29,26 @@ from dataclasses import fields, is_dataclass, replace
 from numbers import Real
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from cosim.physics.params import Scenario
 from cosim.reference import lockstep
-from cosim.reference.monolithic import ClosedLoop, ReferenceIntegrationError, default_samples, simulate_reference
+from cosim.reference.monolithic import (
+    ClosedLoop,
+    ReferenceIntegrationError,
+    default_samples,
+    simulate_reference,
+    stop_events,
+)
 from cosim.reference.trajectory import Trajectory
 
 #: Tolerances of sizing runs, per run (module docstring). Provisional: the error study of
 #: benchmarks/bench_reference_batch.py has not been run to its end (docs/physics.md "Batch reference").
 SIZING_RTOL = 1e-7
 SIZING_ATOL = 1e-7
+#: The runs are handed back to continue alone once no more than this fraction is unfinished
+STRAGGLER_FRACTION = 0.25
+ALONE_METHOD = "LSODA"
 
 
 def simulate_batch(scenarios: list[Scenario], rtol: float = SIZING_RTOL, atol: float = SIZING_ATOL,
@@ -101,9 +116,11 @@ def _integrate(scenarios: list[Scenario], rtol: float, atol: float,
     x0 = np.column_stack([loop.initial_state() for loop in loops])      # (n, runs)
     t_eval = default_samples(scenarios[0].T_b)
     solution = lockstep.integrate(rates, scenarios[0].T_b, x0, t_eval, rtol, atol, controlled=len(x0) - 2,
-                                  stop=None if stop_delta_ft is None else lost)
+                                  stop=None if stop_delta_ft is None else lost, straggler_fraction=STRAGGLER_FRACTION)
     results = []
     for b, (loop, failure) in enumerate(zip(loops, solution.failures)):
+        if np.isfinite(solution.handed_at[b]):
+            failure = _continued_alone(loop, solution, b, t_eval, rtol, atol, stop_delta_ft)
         if failure:
             results.append(ReferenceIntegrationError(f"reference integration failed: {failure}"))
             continue
@@ -116,6 +133,22 @@ def _integrate(scenarios: list[Scenario], rtol: float, atol: float,
         tr.stopped_at = float(stopped_at) if np.isfinite(stopped_at) else None
         results.append(tr)
     return results
+
+
+def _continued_alone(loop: ClosedLoop, solution: lockstep.LockstepSolution, b: int, t_eval: np.ndarray,
+                     rtol: float, atol: float, stop_delta_ft: float | None) -> str | None:
+    """Run ``b``, handed back by the lockstep, integrated alone from there to its end (ALONE_METHOD),
+    its samples and stop written into ``solution``; the failure message, or None."""
+    t0, later = solution.handed_at[b], t_eval > solution.handed_at[b]
+    sol = solve_ivp(lambda t, x: loop.evaluate(t, x).rates, (t0, loop.scenario.T_b), solution.handed_states[:, b],
+                    method=ALONE_METHOD, t_eval=t_eval[later], rtol=rtol, atol=atol,
+                    events=stop_events(loop, stop_delta_ft))
+    if not sol.success:
+        return f"at t = {sol.t[-1]:.6g} s: {sol.message}"
+    solution.states[:, b, np.flatnonzero(later)[:sol.t.size]] = sol.y
+    if sol.status == 1:
+        solution.stopped_at[b], solution.stop_states[:, b] = sol.t_events[0][0], sol.y_events[0][0]
+    return None
 
 
 def _layout(value):

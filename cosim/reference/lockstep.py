@@ -14,6 +14,12 @@ of the runs it evaluates. With ``stop``, a run whose state at the end of a step 
 (its end time and state are kept); a step longer than STOP_RESOLUTION that ends beyond it is tried
 again at half its length, so a run ends within STOP_RESOLUTION after the crossing, as an event
 would place it.
+
+Stragglers leave (``straggler_fraction``): an iteration costs nearly the same for a few runs as for
+all, so the few runs that need many more steps than the rest (a stiff phase: the gear's efficiency
+band while the motor holds a steady load, where DOP853's stability bounds the step) would set the
+batch's time. Once no more than that fraction of the runs is unfinished, they are handed back at
+their current time and state, to continue alone.
 """
 
 from __future__ import annotations
@@ -33,9 +39,9 @@ STOP_RESOLUTION = 1e-4               # [s] the longest step that may end a run o
 
 @dataclass
 class LockstepSolution:
-    """States (n, runs, len(t_eval)) at the samples; per run the accepted steps, the failure
-    message (None when the run reached the end), and where ``stop`` ended it: time [s] (nan: it
-    did not) and state (n, runs)."""
+    """States (n, runs, len(t_eval)) at the samples (up to its handoff for a run handed back); per
+    run the accepted steps, the failure message (None when the run reached the end), where ``stop``
+    ended it and where it was handed back: time [s] (nan: it was not) and state (n, runs)."""
 
     states: np.ndarray
     steps: np.ndarray
@@ -43,13 +49,16 @@ class LockstepSolution:
     evaluations: int                  # calls of ``fun`` (each over the unfinished runs)
     stopped_at: np.ndarray
     stop_states: np.ndarray
+    handed_at: np.ndarray
+    handed_states: np.ndarray
 
 
 def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-              controlled: int, stop=None) -> LockstepSolution:
+              controlled: int, stop=None, straggler_fraction: float = 0.0) -> LockstepSolution:
     """Integrate dy/dt = fun(t, y, runs) from 0 to ``t_end`` [s] for the columns of y0 (n, runs);
     ``fun`` takes t (k,), y (n, k) and the k run indices. Samples at ``t_eval`` (from 0 to t_end).
-    ``stop(y, runs)``, if given, is True for the runs (of the k states y (n, k)) to end now."""
+    ``stop(y, runs)``, if given, is True for the runs (of the k states y (n, k)) to end now. Once at
+    most ``straggler_fraction`` of the runs is unfinished, they are handed back (module docstring)."""
     n, runs = y0.shape
     states = np.full((n, runs, len(t_eval)), np.nan)
     states[:, :, 0] = y0
@@ -58,6 +67,7 @@ def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float
     rejected, unfinished = np.zeros(runs, dtype=bool), np.ones(runs, dtype=bool)
     calls = [0]
     stopped_at, stop_states = np.full(runs, np.nan), np.full((n, runs), np.nan)
+    handed_at, handed_states = np.full(runs, np.nan), np.full((n, runs), np.nan)
 
     def rates(cols, tc, yc):
         calls[0] += 1
@@ -112,7 +122,10 @@ def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float
             stopped_at[ended], stop_states[:, ended] = t[ended], y[:, ended]
             unfinished[ended] = False
             cols = cols[unfinished[cols]]
-    return LockstepSolution(states, steps, failures, calls[0], stopped_at, stop_states)
+            if 0 < cols.size <= straggler_fraction * runs:
+                handed_at[cols], handed_states[:, cols] = t[cols], y[:, cols]
+                cols = cols[:0]
+    return LockstepSolution(states, steps, failures, calls[0], stopped_at, stop_states, handed_at, handed_states)
 
 
 def _initial_step(fun, y0, f0, t_end, rtol, atol, controlled):

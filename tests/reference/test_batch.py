@@ -113,3 +113,51 @@ def test_lockstep_steps_each_run_as_solve_ivp_steps_it_alone():
         assert solution.steps[run] == steps
         assert solution.states[:2, run] == pytest.approx(alone.y, abs=1e-12)
     assert solution.failures == [None] * 3
+
+
+def test_lockstep_hands_back_the_runs_left_once_they_are_the_straggler_fraction():
+    # the 40 rad/s oscillator needs the most steps: alone unfinished, it is handed back there
+    omega = np.array([0.5, 3.0, 40.0])
+
+    def rates(t, y, runs):
+        return np.array([y[1], -omega[runs] ** 2 * y[0] - 0.1 * y[1]])
+
+    t_eval = np.linspace(0.0, 5.0, 501)
+    y0 = np.array([[1.0] * 3, [0.0] * 3])
+    solution = lockstep.integrate(rates, 5.0, y0, t_eval, 1e-9, 1e-9, controlled=2, straggler_fraction=1 / 3)
+    assert np.isnan(solution.handed_at[:2]).all()
+    handed_at = solution.handed_at[2]
+    assert 0.0 < handed_at < 5.0
+    alone = solve_ivp(lambda t, y: rates(t, y, 2), (0.0, 5.0), y0[:, 2], method="DOP853",
+                      t_eval=t_eval, rtol=1e-9, atol=1e-9, dense_output=True)
+    before = t_eval <= handed_at
+    assert solution.states[:, 2, before] == pytest.approx(alone.y[:, before], abs=1e-12)
+    assert np.isnan(solution.states[:, 2, ~before]).all()           # the rest is the caller's to integrate
+    assert solution.handed_states[:, 2] == pytest.approx(alone.sol(handed_at), abs=1e-12)
+
+
+def test_stragglers_continue_alone_and_match_single_runs(monkeypatch):
+    # LSODA's global error at a given rtol is larger than DOP853's: the runs it continues are held to
+    # 1e-4 in Table 3 (the sizing target is 1e-3; measured 2e-5) and 1e-5 in the signals (1.4e-6 rad/s
+    # in beta_dot), the others to the batch's own bounds
+    monkeypatch.setattr("cosim.reference.batch.STRAGGLER_FRACTION", 0.5)
+    handed = []
+    integrate = lockstep.integrate
+
+    def recorded(*args, **kwargs):
+        solution = integrate(*args, **kwargs)
+        handed.extend(np.flatnonzero(np.isfinite(solution.handed_at)))
+        return solution
+
+    monkeypatch.setattr(lockstep, "integrate", recorded)
+    scenarios = [short_run(d) for d in (0.0, 70.0, 140.0)] + [short_run(30.0, "couple", DriveParams())]
+    batch = simulate_batch(scenarios, rtol=TOLERANCE, atol=TOLERANCE)
+    assert 1 <= len(handed) <= 2                       # at most half the runs go on alone
+    for index, (scenario, run) in enumerate(zip(scenarios, batch)):
+        single = simulate_reference(scenario, rtol=TOLERANCE, atol=TOLERANCE)
+        limit, floor = (1e-4, 1e-5) if index in handed else (100 * TOLERANCE, 1e-9)
+        assert np.array_equal(run.t, single.t)
+        assert relative_error(run, single) < limit
+        for name in ("beta", "beta_dot", "current", "T_winding", "dv_z"):
+            assert run[name] == pytest.approx(single[name], rel=limit, abs=floor), name
+        assert run["dv_x"] == pytest.approx(single["dv_x"], abs=max(floor, 1e-7))

@@ -60,3 +60,15 @@ def test_a_run_that_never_crosses_the_limit_is_the_whole_burn_with_the_same_samp
     assert np.array_equal(free.t, watched.t)
     for name, values in free.signals.items():
         assert np.array_equal(values, watched[name], equal_nan=True), name
+
+
+@pytest.mark.integration
+def test_a_diverging_run_continued_alone_ends_at_the_crossing(monkeypatch):
+    monkeypatch.setattr("cosim.reference.batch.STRAGGLER_FRACTION", 0.5)   # the diverging run goes on alone
+    scenario, _ = sizing_run("thrust-point", 20.0)
+    couple, _ = sizing_run("couple", 20.0)
+    alone = simulate_reference(scenario, rtol=TOLERANCE, atol=TOLERANCE, stop_delta_ft=STOP)
+    handed, _ = simulate_batch([scenario, couple], rtol=TOLERANCE, atol=TOLERANCE, stop_delta_ft=STOP)
+    assert handed.stopped_at == pytest.approx(alone.stopped_at, abs=1e-4)   # the event's root, by LSODA
+    assert handed.t[-1] == handed.stopped_at
+    assert handed.table3() == pytest.approx(alone.table3(), rel=1e-4)
