@@ -15,7 +15,9 @@ there, outside the error norm, instead of the quadrature of a single run.
 
 Stragglers continue alone: a run that the lockstep hands back (a stiff phase would hold the whole
 batch for it, ``lockstep`` module docstring) goes on from its state with solve_ivp's LSODA at the
-same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states.
+same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states; its
+Jacobian by forward differences, the n perturbed states in one vectorized call of the loop (LSODA's
+own differences would cost n calls).
 STRAGGLER_FRACTION is measured in docs/physics.md "Batch reference".
 
 A run that fails (its step too small, e.g. not finite) returns its exception in its place and the
@@ -141,7 +143,7 @@ def _continued_alone(loop: ClosedLoop, solution: lockstep.LockstepSolution, b: i
     its samples and stop written into ``solution``; the failure message, or None."""
     t0, later = solution.handed_at[b], t_eval > solution.handed_at[b]
     sol = solve_ivp(lambda t, x: loop.evaluate(t, x).rates, (t0, loop.scenario.T_b), solution.handed_states[:, b],
-                    method=ALONE_METHOD, t_eval=t_eval[later], rtol=rtol, atol=atol,
+                    method=ALONE_METHOD, t_eval=t_eval[later], rtol=rtol, atol=atol, jac=_jacobian(loop),
                     events=stop_events(loop, stop_delta_ft))
     if not sol.success:
         return f"at t = {sol.t[-1]:.6g} s: {sol.message}"
@@ -149,6 +151,17 @@ def _continued_alone(loop: ClosedLoop, solution: lockstep.LockstepSolution, b: i
     if sol.status == 1:
         solution.stopped_at[b], solution.stop_states[:, b] = sol.t_events[0][0], sol.y_events[0][0]
     return None
+
+
+def _jacobian(loop: ClosedLoop):
+    """d(rates)/dx (n, n) of ``loop`` by forward differences (steps sqrt(eps) max(|x|, 1)), the state
+    and its n perturbations in one vectorized call."""
+    def jacobian(t, x):
+        steps = np.sqrt(np.finfo(float).eps) * np.maximum(np.abs(x), 1.0)
+        points = x[:, None] + np.column_stack([np.zeros_like(x), np.diag(steps)])
+        rates = loop.evaluate(t, points).rates
+        return (rates[:, 1:] - rates[:, :1]) / steps
+    return jacobian
 
 
 def _layout(value):
