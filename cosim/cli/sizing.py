@@ -155,8 +155,8 @@ def register(subparsers) -> None:
     size.add_argument("--scheduler", metavar="ADDRESS",
                       help="connect to this dask scheduler instead of a local cluster")
     size.add_argument("--workers", type=int, metavar="N",
-                      help=f"local worker processes, one task per motor and gear (default: the cores, "
-                           f"{os.cpu_count()})")
+                      help="local worker processes, the motor and gear pairs split into one task per worker "
+                           f"(default: the cores, {os.cpu_count()})")
     size.add_argument("--timeout", type=float, default=ENVELOPE_TIMEOUT, metavar="S",
                       help="stop (exit status 1, finished motors and gears kept) when none finishes for S seconds "
                            f"(default {ENVELOPE_TIMEOUT:g})")
