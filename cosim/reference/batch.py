@@ -18,9 +18,7 @@ batch for it, ``lockstep`` module docstring) goes on from its state with solve_i
 same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states; its
 Jacobian by forward differences, the n perturbed states in one vectorized call of the loop (LSODA's
 own differences would cost n calls).
-So does a whole batch that is stiff (its median run's pace projects more iterations than all its
-runs would cost alone, at ALONE_COST each). STRAGGLER_FRACTION and ALONE_COST are measured in
-docs/physics.md "Batch reference".
+STRAGGLER_FRACTION is measured in docs/physics.md "Batch reference".
 
 A run that fails (its step too small, e.g. not finite) returns its exception in its place and the
 others go on; an exception of the whole batch (e.g. parameters that cannot be stacked) splits it
@@ -52,8 +50,6 @@ SIZING_RTOL = 1e-7
 SIZING_ATOL = 1e-7
 #: The runs are handed back to continue alone once no more than this fraction is unfinished
 STRAGGLER_FRACTION = 0.25
-#: [iterations of the lockstep] what a whole run costs alone (about 1 s against 10-15 ms)
-ALONE_COST = 100.0
 ALONE_METHOD = "LSODA"
 
 
@@ -122,8 +118,7 @@ def _integrate(scenarios: list[Scenario], rtol: float, atol: float,
     x0 = np.column_stack([loop.initial_state() for loop in loops])      # (n, runs)
     t_eval = default_samples(scenarios[0].T_b)
     solution = lockstep.integrate(rates, scenarios[0].T_b, x0, t_eval, rtol, atol, controlled=len(x0) - 2,
-                                  stop=None if stop_delta_ft is None else lost, straggler_fraction=STRAGGLER_FRACTION,
-                                  alone_cost=ALONE_COST)
+                                  stop=None if stop_delta_ft is None else lost, straggler_fraction=STRAGGLER_FRACTION)
     results = []
     for b, (loop, failure) in enumerate(zip(loops, solution.failures)):
         if np.isfinite(solution.handed_at[b]):

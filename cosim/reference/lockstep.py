@@ -19,12 +19,7 @@ Stragglers leave (``straggler_fraction``): an iteration costs nearly the same fo
 all, so the few runs that need many more steps than the rest (a stiff phase: the gear's efficiency
 band while the motor holds a steady load, where DOP853's stability bounds the step) would set the
 batch's time. Once no more than that fraction of the runs is unfinished, they are handed back at
-their current time and state, to continue alone. A stiff batch leaves whole (``alone_cost``, the
-cost of a whole run alone in iterations of the batch): once every unfinished run has
-PACE_MIN_ITERATIONS, if the median run's projected remaining iterations (time left over its recent
-pace, the time advanced per iteration averaged over about PACE_MEMORY iterations) exceed what the
-unfinished runs would cost alone (alone_cost times the fraction of the burn each has left), all of
-them are handed back.
+their current time and state, to continue alone.
 """
 
 from __future__ import annotations
@@ -40,8 +35,6 @@ A_EXTRA, C_EXTRA = dop.A[N_STAGES + 1:], dop.C[N_STAGES + 1:]
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
 ERROR_EXPONENT = -1.0 / 8.0          # -1 / (error estimator order 7 + 1)
 STOP_RESOLUTION = 1e-4               # [s] the longest step that may end a run on ``stop``
-PACE_MIN_ITERATIONS = 100            # iterations of every run before the batch's pace is projected
-PACE_MEMORY = 50                     # [iterations] of the moving average of a run's pace
 
 
 @dataclass
@@ -61,19 +54,16 @@ class LockstepSolution:
 
 
 def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-              controlled: int, stop=None, straggler_fraction: float = 0.0,
-              alone_cost: float | None = None) -> LockstepSolution:
+              controlled: int, stop=None, straggler_fraction: float = 0.0) -> LockstepSolution:
     """Integrate dy/dt = fun(t, y, runs) from 0 to ``t_end`` [s] for the columns of y0 (n, runs);
     ``fun`` takes t (k,), y (n, k) and the k run indices. Samples at ``t_eval`` (from 0 to t_end).
     ``stop(y, runs)``, if given, is True for the runs (of the k states y (n, k)) to end now. Once at
-    most ``straggler_fraction`` of the runs is unfinished, they are handed back, and with
-    ``alone_cost`` [iterations] a stiff batch is (module docstring)."""
+    most ``straggler_fraction`` of the runs is unfinished, they are handed back (module docstring)."""
     n, runs = y0.shape
     states = np.full((n, runs, len(t_eval)), np.nan)
     states[:, :, 0] = y0
     t, y = np.zeros(runs), y0.astype(float).copy()
     steps, failures = np.zeros(runs, dtype=int), [None] * runs
-    iterations, pace = np.zeros(runs, dtype=int), np.zeros(runs)      # pace [s per iteration]
     rejected, unfinished = np.zeros(runs, dtype=bool), np.ones(runs, dtype=bool)
     calls = [0]
     stopped_at, stop_states = np.full(runs, np.nan), np.full((n, runs), np.nan)
@@ -120,8 +110,6 @@ def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float
             h_abs[cols] = hc * np.where(accepted, grown, shrunk)
             h_abs[cols[overshoot]] = hc[overshoot] / 2.0
             done = cols[accepted]
-            iterations[cols] += 1
-            pace[cols] += (np.where(accepted, hc, 0.0) - pace[cols]) / PACE_MEMORY
             t[done], y[:, done], f[:, done] = t_new[accepted], y_new[:, accepted], f_new[:, accepted]
             steps[done] += 1
             rejected[cols] = ~accepted
@@ -134,20 +122,10 @@ def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float
             stopped_at[ended], stop_states[:, ended] = t[ended], y[:, ended]
             unfinished[ended] = False
             cols = cols[unfinished[cols]]
-            if cols.size and (cols.size <= straggler_fraction * runs or (
-                    alone_cost is not None and _stiff(t[cols], pace[cols], iterations[cols], t_end, alone_cost))):
+            if 0 < cols.size <= straggler_fraction * runs:
                 handed_at[cols], handed_states[:, cols] = t[cols], y[:, cols]
                 cols = cols[:0]
     return LockstepSolution(states, steps, failures, calls[0], stopped_at, stop_states, handed_at, handed_states)
-
-
-def _stiff(t: np.ndarray, pace: np.ndarray, iterations: np.ndarray, t_end: float, alone_cost: float) -> bool:
-    """Whether the runs at times t [s], recent ``pace`` [s per iteration], after ``iterations``, cost
-    less alone than in the batch (module docstring)."""
-    if not np.all(iterations >= PACE_MIN_ITERATIONS):
-        return False
-    left = t_end - t
-    return bool(np.median(left / np.maximum(pace, np.finfo(float).tiny)) > alone_cost * np.sum(left) / t_end)
 
 
 def _initial_step(fun, y0, f0, t_end, rtol, atol, controlled):

@@ -136,24 +136,6 @@ def test_lockstep_hands_back_the_runs_left_once_they_are_the_straggler_fraction(
     assert solution.handed_states[:, 2] == pytest.approx(alone.sol(handed_at), abs=1e-12)
 
 
-
-def test_lockstep_hands_back_a_stiff_batch_whole_and_keeps_a_smooth_one():
-    def relaxing(t, y, runs):               # stiff: DOP853's stability bounds the step near 6 / rate
-        return np.array([-np.array([2000.0, 3000.0])[runs] * (y[0] - np.cos(t))])
-
-    def oscillating(t, y, runs):
-        return np.array([y[1], -np.array([0.5, 3.0])[runs] ** 2 * y[0]])
-
-    t_eval = np.linspace(0.0, 5.0, 51)
-    # alone, a run would cost 1000 iterations: the stiff runs would need about 2500 more, the smooth ones 300
-    stiff = lockstep.integrate(relaxing, 5.0, np.zeros((1, 2)), t_eval, 1e-6, 1e-6, controlled=1, alone_cost=1000.0)
-    assert np.isfinite(stiff.handed_at).all() and (stiff.handed_at < 1.0).all()
-    assert stiff.steps.max() < 2 * lockstep.PACE_MIN_ITERATIONS      # handed back once paced, not stepped through
-    smooth = lockstep.integrate(oscillating, 100.0, np.array([[1.0, 1.0], [0.0, 0.0]]), 20 * t_eval, 1e-9, 1e-9,
-                                controlled=2, alone_cost=1000.0)
-    assert smooth.steps.max() > 2 * lockstep.PACE_MIN_ITERATIONS            # judged for hundreds of iterations
-    assert np.isnan(smooth.handed_at).all() and smooth.failures == [None, None]
-
 def test_stragglers_continue_alone_and_match_single_runs(monkeypatch):
     # LSODA's global error at a given rtol is larger than DOP853's: the runs it continues are held to
     # 1e-4 in Table 3 (the sizing target is 1e-3; measured 2e-5) and 1e-5 in the signals (1.4e-6 rad/s

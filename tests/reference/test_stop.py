@@ -30,8 +30,7 @@ def sizing_run(disturbance: str, burn_time: float):
     return replace(scenario, T_b=burn_time), sheet
 
 
-def test_a_diverging_run_ends_where_delta_ft_crosses_the_limit_alone_and_in_a_batch(monkeypatch):
-    monkeypatch.setattr("cosim.reference.batch.ALONE_COST", None)    # the lockstep's own stop: no run leaves it
+def test_a_diverging_run_ends_where_delta_ft_crosses_the_limit_alone_and_in_a_batch():
     # thrust point at 90 deg: the winding heats until the motor cannot hold the hinge moment (about 11 s)
     scenario, sheet = sizing_run("thrust-point", 20.0)
     alone = simulate_reference(scenario, rtol=TOLERANCE, atol=TOLERANCE, stop_delta_ft=STOP)
