@@ -15,10 +15,10 @@ there, outside the error norm, instead of the quadrature of a single run.
 
 Stragglers continue alone: a run that the lockstep hands back (a stiff phase would hold the whole
 batch for it, ``lockstep`` module docstring) goes on from its state with solve_ivp's LSODA at the
-same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states; its
-Jacobian by forward differences, the n perturbed states in one vectorized call of the loop (LSODA's
-own differences would cost n calls).
-STRAGGLER_FRACTION is measured in docs/physics.md "Batch reference".
+same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states (and in its
+error norm there); its Jacobian by forward differences, the n perturbed states in one vectorized
+call of the loop (LSODA's own differences would cost n calls). STRAGGLER_FRACTION and the
+accuracy of such runs are measured in docs/physics.md "Batch reference".
 
 A run that fails (its step too small, e.g. not finite) returns its exception in its place and the
 others go on; an exception of the whole batch (e.g. parameters that cannot be stacked) splits it
@@ -50,6 +50,7 @@ SIZING_RTOL = 1e-7
 SIZING_ATOL = 1e-7
 #: The runs are handed back to continue alone once no more than this fraction is unfinished
 STRAGGLER_FRACTION = 0.25
+#: solve_ivp's method for a run continued alone
 ALONE_METHOD = "LSODA"
 
 
