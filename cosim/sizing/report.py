@@ -192,7 +192,8 @@ def plot_margins(results: list[dict], path: Path, clip: float = -1.0) -> Path:
     """Grouped bars of the margins per check, one panel per gear ratio, one bar per motor.
 
     Bars of failed runs are hatched; margins below ``clip`` are drawn at ``clip`` with their value
-    written on the bar; a zero margin gets a tick, an unchecked one "n/a".
+    written on the bar; a zero margin gets a tick, an indicator (a check that does not govern the
+    verdict, e.g. RMS current in short duty) a dashed outline, an unchecked one "n/a".
     """
     plt = _pyplot()
     gears = sorted({r["gear_ratio"] for r in results})
@@ -210,13 +211,19 @@ def plot_margins(results: list[dict], path: Path, clip: float = -1.0) -> Path:
                 continue
             colour = colours[i % len(colours)]
             for j, c in enumerate(CHECKS):
-                m = r["margins"][c]
+                m, check = r["margins"][c], r["checks"][c]
                 xi = x[j] - 0.4 + (i + 0.5) * width
+                if m is None and not check.get("governs", True) and check["margin"] is not None:
+                    m = check["margin"]
+                    ax.bar(xi, max(m, clip), width, fill=False, edgecolor=colour, ls="--", lw=1.0)
+                    if m < clip:
+                        ax.text(xi, clip, f"{m:.0%}", rotation=90, ha="center", va="bottom", fontsize=6)
+                    continue
                 if m is None:
                     ax.text(xi, 0.01, "n/a", rotation=90, ha="center", va="bottom", fontsize=6, color=colour)
                     continue
                 ax.bar(xi, max(m, clip), width, color=colour, hatch="///" if r["verdict"] == "fail" else None,
-                       edgecolor="red" if r["checks"][c]["holds"] is False else "white", lw=1.0)
+                       edgecolor="red" if check["holds"] is False else "white", lw=1.0)
                 if abs(m) < 0.01:
                     ax.plot(xi, 0.0, marker="_", ms=9, mew=2.5, color=colour)
                 if m < clip:
@@ -231,7 +238,8 @@ def plot_margins(results: list[dict], path: Path, clip: float = -1.0) -> Path:
     from matplotlib.patches import Patch
     fig.legend([Patch(color=colours[i % len(colours)]) for i in range(len(motors))], motors,
                loc="center right", fontsize=8)
-    fig.suptitle("Check margins (red edge: check fails; hatched: run fails; n/a: unchecked)", fontsize=11)
+    fig.suptitle("Check margins (red edge: check fails; hatched: run fails; dashed: indicator; n/a: unchecked)",
+                 fontsize=11)
     fig.tight_layout(rect=(0, 0, 1 - 1.7 / (5.6 * len(gears) + 1.5), 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
