@@ -213,19 +213,19 @@ def plot_margins(results: list[dict], path: Path, clip: float = -1.0) -> Path:
             for j, c in enumerate(CHECKS):
                 m, check = r["margins"][c], r["checks"][c]
                 xi = x[j] - 0.4 + (i + 0.5) * width
-                if m is None and not check.get("governs", True) and check["margin"] is not None:
+                indicator = m is None and not check.get("governs", True)
+                if indicator:
                     m = check["margin"]
-                    ax.bar(xi, max(m, clip), width, fill=False, edgecolor=colour, ls="--", lw=1.0)
-                    if m < clip:
-                        ax.text(xi, clip, f"{m:.0%}", rotation=90, ha="center", va="bottom", fontsize=6)
-                    continue
                 if m is None:
                     ax.text(xi, 0.01, "n/a", rotation=90, ha="center", va="bottom", fontsize=6, color=colour)
                     continue
-                ax.bar(xi, max(m, clip), width, color=colour, hatch="///" if r["verdict"] == "fail" else None,
-                       edgecolor="red" if check["holds"] is False else "white", lw=1.0)
-                if abs(m) < 0.01:
-                    ax.plot(xi, 0.0, marker="_", ms=9, mew=2.5, color=colour)
+                if indicator:
+                    ax.bar(xi, max(m, clip), width, fill=False, edgecolor=colour, ls="--", lw=1.0)
+                else:
+                    ax.bar(xi, max(m, clip), width, color=colour, hatch="///" if r["verdict"] == "fail" else None,
+                           edgecolor="red" if check["holds"] is False else "white", lw=1.0)
+                    if abs(m) < 0.01:
+                        ax.plot(xi, 0.0, marker="_", ms=9, mew=2.5, color=colour)
                 if m < clip:
                     ax.text(xi, clip, f"{m:.0%}", rotation=90, ha="center", va="bottom", fontsize=6)
         ax.axhline(0, color="k", lw=0.8)
