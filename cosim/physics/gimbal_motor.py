@@ -154,7 +154,7 @@ def with_stall_current(motor: MotorParams) -> MotorParams:
 
 def reflected_inertia(motor: MotorParams, N_g: float) -> float:
     """Rotor inertia seen on the gimbal axis, J_em N_g^2 [kg.m2] (0 when unknown)."""
-    return (motor.J_rotor or 0.0) * N_g ** 2
+    return (0.0 if motor.J_rotor is None else motor.J_rotor) * N_g ** 2
 
 
 def armature_resistance(motor: MotorParams) -> float | None:

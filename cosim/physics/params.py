@@ -204,6 +204,11 @@ class MotorParams:
     model: str = ""              # manufacturer's designation
     gearmotor: bool = False      # torque and speed are given at the motor's own gearbox output
 
+    #: The fields that name and cite the motor: no equation reads them
+    LABELS = ("name", "source", "model")
+    #: The optional values the equations read as 0 when None (and that may be 0)
+    ZERO_IF_NONE = ("J_rotor", "c_f")
+
     @property
     def k1(self) -> float:
         """Back-EMF constant V_max / omega_max [V.s/rad] (Eq 4)."""
@@ -224,10 +229,10 @@ class MotorParams:
         problems = []
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name in ("name", "source", "model", "gearmotor") or (value is None and f.default is None):
+            if f.name in (*self.LABELS, "gearmotor") or (value is None and f.default is None):
                 continue
             if value is None or not math.isfinite(value) or value < 0 or (
-                    value == 0 and f.name not in ("c_f", "J_rotor")):
+                    value == 0 and f.name not in self.ZERO_IF_NONE):
                 problems.append(f"{f.name} = {value!r}")
         if problems:
             raise ParameterError(f"motor {self.name!r}: invalid " + ", ".join(problems))

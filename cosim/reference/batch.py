@@ -3,8 +3,10 @@ the last axis), the right-hand side of all runs evaluated in one vectorized call
 
 The closed loop is the single run's (``monolithic.ClosedLoop``, array-generic), so a batch has
 one source of physics. Scenarios are batched together where they share the state layout and the
-burn time and differ only in numbers (e.g. the directions, disturbances and mass corners of one
-motor and gear); the others go into batches of their own.
+burn time and differ only in numbers (e.g. the directions, disturbances and mass corners of the
+motors and gears of one envelope task; a motor's name and source, its ``LABELS``, do not count);
+the others go into batches of their own. A batch's call costs nearly the same for one run as for
+hundreds (numpy's per-operation overhead), so fewer batches are fewer calls.
 
 Steps and accuracy per run: one solve_ivp over the stacked state would take common steps, set by
 every run's discontinuities (the gear switching between driving and back-driven), and its error
@@ -146,9 +148,11 @@ def _continued_alone(loop: ClosedLoop, solution: lockstep.LockstepSolution, b: i
     sol = solve_ivp(lambda t, x: loop.evaluate(t, x).rates, (t0, loop.scenario.T_b), solution.handed_states[:, b],
                     method=ALONE_METHOD, t_eval=t_eval[later], rtol=rtol, atol=atol, jac=_jacobian(loop),
                     events=stop_events(loop, stop_delta_ft))
+    reached = np.asarray(sol.t)                 # a list, [], when the run ends before its next sample
     if not sol.success:
-        return f"at t = {sol.t[-1]:.6g} s: {sol.message}"
-    solution.states[:, b, np.flatnonzero(later)[:sol.t.size]] = sol.y
+        return f"at t = {reached[-1] if reached.size else t0:.6g} s: {sol.message}"
+    if reached.size:
+        solution.states[:, b, np.flatnonzero(later)[:reached.size]] = sol.y
     if sol.status == 1:
         solution.stopped_at[b], solution.stop_states[:, b] = sol.t_events[0][0], sol.y_events[0][0]
     return None
@@ -167,9 +171,12 @@ def _jacobian(loop: ClosedLoop):
 
 def _layout(value):
     """What must be equal for runs to share a batch: everything but the real numbers (their
-    positions: which fields are numbers, tuples of how many, which are None, the strings)."""
+    positions: which fields are numbers, tuples of how many, which are None, the strings) and the
+    labels of a dataclass (``LABELS``, e.g. a motor's name); a None that the equations read as 0
+    (``ZERO_IF_NONE``, e.g. a motor's unknown friction) counts as that number."""
     if is_dataclass(value):
-        return type(value), tuple(_layout(getattr(value, f.name)) for f in fields(value))
+        labels = getattr(value, "LABELS", ())
+        return type(value), tuple(str if f.name in labels else _layout(_physical(value, f)) for f in fields(value))
     if isinstance(value, Real) and not isinstance(value, bool):
         return Real
     if isinstance(value, tuple) and all(isinstance(v, Real) for v in value):
@@ -177,13 +184,22 @@ def _layout(value):
     return value
 
 
+def _physical(value, f):
+    """Field ``f`` of dataclass ``value`` as the equations read it (None as 0 where ``ZERO_IF_NONE``)."""
+    given = getattr(value, f.name)
+    return 0.0 if given is None and f.name in getattr(value, "ZERO_IF_NONE", ()) else given
+
+
 def _stacked(values: list):
     """One parameter set for runs of the same ``_layout``: a value shared by all runs as it is, a
-    number that differs as an array of shape (runs,), a tuple of numbers as (len(tuple), runs)."""
+    number that differs as an array of shape (runs,), a tuple of numbers as (len(tuple), runs), a
+    label that differs as its distinct values joined by " + "."""
     first = values[0]
     if is_dataclass(first):
-        return replace(first, **{f.name: _stacked([getattr(v, f.name) for v in values])
-                                 for f in fields(first) if f.init})
+        labels = getattr(first, "LABELS", ())
+        return replace(first, **{
+            f.name: " + ".join(dict.fromkeys(getattr(v, f.name) for v in values)) if f.name in labels
+            else _stacked([_physical(v, f) for v in values]) for f in fields(first) if f.init})
     if all(v == first for v in values):
         return first
     return np.array(values, dtype=float).T

@@ -10,6 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from cosim.catalog.scenarios import misalignment, paper_scenario
+from cosim.physics import gimbal_motor
 from cosim.physics.params import DriveParams
 from cosim.physics.spacecraft import offset_disturbance
 from cosim.reference import lockstep
@@ -66,15 +67,39 @@ def test_a_failing_run_returns_its_exception_and_the_others_are_unchanged():
             assert np.array_equal(with_failures[name], without[name]), name
 
 
-def test_a_batch_that_cannot_be_stacked_is_split_into_runs_that_succeed():
-    # the same motor name with another rotor inertia: its numbers stack, its reflected inertia's
-    # `J_rotor or 0.0` does not, so the batch raises and is split into single runs
+def test_a_batch_that_cannot_be_stacked_is_split_into_runs_that_succeed(monkeypatch):
+    # two rotor inertias stack into an array; a reflected inertia that takes only one number
+    # (as it once did, `J_rotor or 0.0`) raises for the batch, which is split into single runs
+    reflected_inertia = gimbal_motor.reflected_inertia
+
+    def one_number_only(motor, N_g):
+        if np.ndim(motor.J_rotor):
+            raise ValueError("the truth value of an array is ambiguous")
+        return reflected_inertia(motor, N_g)
+    monkeypatch.setattr(gimbal_motor, "reflected_inertia", one_number_only)
     first = short_run(0.0)
     second = replace(short_run(60.0), motor=replace(first.motor, J_rotor=2 * first.motor.J_rotor))
     batch = simulate_batch([first, second], rtol=TOLERANCE, atol=TOLERANCE)
     for scenario, run in zip((first, second), batch):
         single = simulate_reference(scenario, rtol=TOLERANCE, atol=TOLERANCE)
         assert all(np.array_equal(run[name], single[name]) for name in SIGNALS)
+
+
+def test_motors_of_other_names_and_unknown_friction_share_one_batch(monkeypatch):
+    # a second motor: other name, source and model, its friction unknown (None, read as 0), other numbers
+    first = short_run(0.0)
+    motor = replace(first.motor, name="OTHER", source="elsewhere", model="X 1", c_f=None,
+                    tau_stall=1.2 * first.motor.tau_stall)
+    second = replace(short_run(60.0), motor=motor)
+    batches = []
+    integrate = lockstep.integrate
+    monkeypatch.setattr(lockstep, "integrate", lambda fun, t_end, y0, *a, **k: batches.append(y0.shape[1])
+                        or integrate(fun, t_end, y0, *a, **k))
+    runs = simulate_batch([first, second], rtol=TOLERANCE, atol=TOLERANCE)
+    assert batches == [2]
+    for scenario, run in zip((first, second), runs):
+        single = simulate_reference(scenario, rtol=TOLERANCE, atol=TOLERANCE)
+        assert relative_error(run, single) < 100 * TOLERANCE
 
 
 def test_a_batch_of_one_is_the_single_run():

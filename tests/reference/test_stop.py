@@ -8,11 +8,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from cosim.catalog.load import completed_motor, load_catalog, load_datasheets
-from cosim.reference.batch import simulate_batch
+from cosim.reference import lockstep
+from cosim.reference.batch import _continued_alone, simulate_batch
 from cosim.reference.lockstep import STOP_RESOLUTION
-from cosim.reference.monolithic import simulate_reference
+from cosim.reference.monolithic import ClosedLoop, default_samples, simulate_reference
 from cosim.sizing.assessment import DIVERGENCE_DEG, Conditions, assess
 from cosim.sizing.cases import SizingCase, case_scenario
 from cosim.sizing.drive import sizing_drive
@@ -72,3 +74,22 @@ def test_a_diverging_run_continued_alone_ends_at_the_crossing(monkeypatch):
     assert handed.stopped_at == pytest.approx(alone.stopped_at, abs=1e-4)   # the event's root, by LSODA
     assert handed.t[-1] == handed.stopped_at
     assert handed.table3() == pytest.approx(alone.table3(), rel=1e-4)
+
+
+def test_a_run_handed_back_just_before_its_crossing_ends_there_without_a_sample_between():
+    # solve_ivp gives t = [] (a list) when the event comes before the first sample of t_eval
+    scenario, _ = sizing_run("thrust-point", 20.0)
+    alone = simulate_reference(scenario, rtol=TOLERANCE, atol=TOLERANCE, stop_delta_ft=STOP)
+    t_eval = default_samples(scenario.T_b)
+    last_sample = t_eval[t_eval < alone.stopped_at][-1]
+    handed_at = (last_sample + alone.stopped_at) / 2.0
+    loop = ClosedLoop(scenario, sideways=True)
+    there = solve_ivp(lambda t, x: loop.evaluate(t, x).rates, (0.0, handed_at), loop.initial_state(),
+                      method="DOP853", rtol=1e-10, atol=1e-10).y[:, -1]
+    n = there.size
+    solution = lockstep.LockstepSolution(np.full((n, 1, t_eval.size), np.nan), np.zeros(1, dtype=int), [None], 0,
+                                         np.full(1, np.nan), np.full((n, 1), np.nan), np.array([handed_at]),
+                                         there[:, None])
+    assert _continued_alone(loop, solution, 0, t_eval, TOLERANCE, TOLERANCE, STOP) is None
+    assert solution.stopped_at[0] == pytest.approx(alone.stopped_at, abs=1e-4)
+    assert np.isnan(solution.states[:, 0, t_eval > handed_at]).all()
