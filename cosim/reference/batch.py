@@ -19,8 +19,9 @@ Stragglers continue alone: a run that the lockstep hands back (a stiff phase wou
 batch for it, ``lockstep`` module docstring) goes on from its state with solve_ivp's LSODA at the
 same rtol, atol (Adams, switching to BDF where stiff), dv_x, dv_y among its states (and in its
 error norm there); its Jacobian by forward differences, the n perturbed states in one vectorized
-call of the loop (LSODA's own differences would cost n calls). STRAGGLER_FRACTION and the
-accuracy of such runs are measured in docs/physics.md "Batch reference".
+call of the loop (LSODA's own differences would cost n calls). The number handed back (a quarter
+of the batch, at most STRAGGLERS: a lockstep iteration costs the same for any number of runs, a
+run alone its own) and the accuracy of such runs are measured in docs/physics.md "Batch reference".
 
 A run that fails (its step too small, e.g. not finite) returns its exception in its place and the
 others go on; an exception of the whole batch (e.g. parameters that cannot be stacked) splits it
@@ -50,8 +51,10 @@ from cosim.reference.trajectory import Trajectory
 #: benchmarks/bench_reference_batch.py has not been run to its end (docs/physics.md "Batch reference").
 SIZING_RTOL = 1e-7
 SIZING_ATOL = 1e-7
-#: The runs are handed back to continue alone once no more than this fraction is unfinished
+#: The runs are handed back to continue alone once no more than this fraction is unfinished ...
 STRAGGLER_FRACTION = 0.25
+#: ... and no more than this many
+STRAGGLERS = 24
 #: solve_ivp's method for a run continued alone
 ALONE_METHOD = "LSODA"
 
@@ -121,7 +124,8 @@ def _integrate(scenarios: list[Scenario], rtol: float, atol: float,
     x0 = np.column_stack([loop.initial_state() for loop in loops])      # (n, runs)
     t_eval = default_samples(scenarios[0].T_b)
     solution = lockstep.integrate(rates, scenarios[0].T_b, x0, t_eval, rtol, atol, controlled=len(x0) - 2,
-                                  stop=None if stop_delta_ft is None else lost, straggler_fraction=STRAGGLER_FRACTION)
+                                  stop=None if stop_delta_ft is None else lost,
+                                  stragglers=min(STRAGGLERS, STRAGGLER_FRACTION * len(scenarios)))
     results = []
     for b, (loop, failure) in enumerate(zip(loops, solution.failures)):
         if np.isfinite(solution.handed_at[b]):

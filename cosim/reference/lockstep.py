@@ -15,11 +15,11 @@ of the runs it evaluates. With ``stop``, a run whose state at the end of a step 
 again at half its length, so a run ends within STOP_RESOLUTION after the crossing, as an event
 would place it.
 
-Stragglers leave (``straggler_fraction``): an iteration costs nearly the same for a few runs as for
-all, so the few runs that need many more steps than the rest (a stiff phase: the gear's efficiency
+Stragglers leave (``stragglers``): an iteration costs nearly the same for a few runs as for all,
+so the few runs that need many more steps than the rest (a stiff phase: the gear's efficiency
 band while the motor holds a steady load, where DOP853's stability bounds the step) would set the
-batch's time. Once no more than that fraction of the runs is unfinished, they are handed back at
-their current time and state, to continue alone.
+batch's time. Once no more than that many runs are unfinished, they are handed back at their
+current time and state, to continue alone.
 """
 
 from __future__ import annotations
@@ -54,11 +54,11 @@ class LockstepSolution:
 
 
 def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-              controlled: int, stop=None, straggler_fraction: float = 0.0) -> LockstepSolution:
+              controlled: int, stop=None, stragglers: float = 0) -> LockstepSolution:
     """Integrate dy/dt = fun(t, y, runs) from 0 to ``t_end`` [s] for the columns of y0 (n, runs);
     ``fun`` takes t (k,), y (n, k) and the k run indices. Samples at ``t_eval`` (from 0 to t_end).
     ``stop(y, runs)``, if given, is True for the runs (of the k states y (n, k)) to end now. Once at
-    most ``straggler_fraction`` of the runs is unfinished, they are handed back (module docstring)."""
+    most ``stragglers`` runs are unfinished, they are handed back (module docstring)."""
     n, runs = y0.shape
     states = np.full((n, runs, len(t_eval)), np.nan)
     states[:, :, 0] = y0
@@ -122,7 +122,7 @@ def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float
             stopped_at[ended], stop_states[:, ended] = t[ended], y[:, ended]
             unfinished[ended] = False
             cols = cols[unfinished[cols]]
-            if 0 < cols.size <= straggler_fraction * runs:
+            if 0 < cols.size <= stragglers:
                 handed_at[cols], handed_states[:, cols] = t[cols], y[:, cols]
                 cols = cols[:0]
     return LockstepSolution(states, steps, failures, calls[0], stopped_at, stop_states, handed_at, handed_states)

@@ -140,7 +140,7 @@ def test_lockstep_steps_each_run_as_solve_ivp_steps_it_alone():
     assert solution.failures == [None] * 3
 
 
-def test_lockstep_hands_back_the_runs_left_once_they_are_the_straggler_fraction():
+def test_lockstep_hands_back_the_runs_left_once_they_are_the_stragglers():
     # the 40 rad/s oscillator needs the most steps: alone unfinished, it is handed back there
     omega = np.array([0.5, 3.0, 40.0])
 
@@ -149,7 +149,7 @@ def test_lockstep_hands_back_the_runs_left_once_they_are_the_straggler_fraction(
 
     t_eval = np.linspace(0.0, 5.0, 501)
     y0 = np.array([[1.0] * 3, [0.0] * 3])
-    solution = lockstep.integrate(rates, 5.0, y0, t_eval, 1e-9, 1e-9, controlled=2, straggler_fraction=1 / 3)
+    solution = lockstep.integrate(rates, 5.0, y0, t_eval, 1e-9, 1e-9, controlled=2, stragglers=1)
     assert np.isnan(solution.handed_at[:2]).all()
     handed_at = solution.handed_at[2]
     assert 0.0 < handed_at < 5.0
