@@ -125,7 +125,7 @@ def _integrate(scenarios: list[Scenario], rtol: float, atol: float,
     t_eval = default_samples(scenarios[0].T_b)
     solution = lockstep.integrate(rates, scenarios[0].T_b, x0, t_eval, rtol, atol, controlled=len(x0) - 2,
                                   stop=None if stop_delta_ft is None else lost,
-                                  stragglers=min(STRAGGLERS, STRAGGLER_FRACTION * len(scenarios)))
+                                  stragglers=min(STRAGGLERS, int(STRAGGLER_FRACTION * len(scenarios))))
     results = []
     for b, (loop, failure) in enumerate(zip(loops, solution.failures)):
         if np.isfinite(solution.handed_at[b]):

@@ -54,7 +54,7 @@ class LockstepSolution:
 
 
 def integrate(fun, t_end: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-              controlled: int, stop=None, stragglers: float = 0) -> LockstepSolution:
+              controlled: int, stop=None, stragglers: int = 0) -> LockstepSolution:
     """Integrate dy/dt = fun(t, y, runs) from 0 to ``t_end`` [s] for the columns of y0 (n, runs);
     ``fun`` takes t (k,), y (n, k) and the k run indices. Samples at ``t_eval`` (from 0 to t_end).
     ``stop(y, runs)``, if given, is True for the runs (of the k states y (n, k)) to end now. Once at
