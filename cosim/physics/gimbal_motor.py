@@ -58,10 +58,10 @@ def motor_torque(V, omega_em, motor: MotorParams):
     """Steady-state motor torque into the gearbox [N.m] (Eq 3 less the J_em term, Fig 4's line):
     k2 (V - k1 omega_em) - c_f omega_em at terminal voltage V [V] (not limited here) and motor
     speed omega_em [rad/s]."""
-    return electromagnetic_torque(V, omega_em, motor) - _friction(motor) * omega_em
+    return electromagnetic_torque(V, omega_em, motor) - viscous_friction(motor) * omega_em
 
 
-def _friction(motor: MotorParams):
+def viscous_friction(motor: MotorParams) -> float:
     """Viscous friction coefficient c_f [N.m.s/rad], 0 when unknown."""
     return 0.0 if motor.c_f is None else motor.c_f
 
@@ -135,7 +135,7 @@ def drive(V_command, beta_dot, motor: MotorParams, N_g, drive_params: DriveParam
         V = where(absolute(current_demand) > d.current_limit, clip(at_limit, -motor.V_max, motor.V_max), V)
         tau_m = k2 * (V - k1 * omega_em)
         current = tau_m / k_t
-    tau_em = tau_m - _friction(motor) * omega_em
+    tau_em = tau_m - viscous_friction(motor) * omega_em
     M_ox = N_g * tau_em * gear_factor(tau_em, omega_em, motor, d)
     loss = current * math.nan if resistance is None else copper_loss(current, motor, resistance)
     return DriveOutputs(V, omega_em, tau_m, tau_em, current, M_ox, current_demand, loss)

@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from cosim.physics.frames import euler321_rates
-from cosim.physics.gimbal_motor import motor_torque, reflected_inertia
+from cosim.physics.gimbal_motor import motor_torque, reflected_inertia, viscous_friction
 from cosim.physics.params import MotorParams, SpacecraftParams
 from cosim.physics.spacecraft import accelerations
 
@@ -44,7 +44,7 @@ def paper_linear_model(sc: SpacecraftParams, motor: MotorParams, N_g: float,
     a_m3 = I_beta * sc.I_s2 + M * z_s * (z_n * spin ** 2 + I_beta * (z_n + z_s)) - F_T * M * z_s / m_n
     B_M = I_r * sc.I_s2 - M * z_s * (z_n - I_r * (z_n + z_s)) + reflected_inertia(motor, N_g)
     d_m1 = 1 - (M * z_s ** 2 + M * z_n * z_s + sc.I_s2) / I_2
-    damping = N_g ** 2 * ((motor.c_f or 0.0) + motor.k1 * motor.k2)
+    damping = N_g ** 2 * (viscous_friction(motor) + motor.k1 * motor.k2)
 
     A = np.zeros((6, 6))
     A[0, 1], A[0, 2] = spin, 1.0

@@ -34,7 +34,13 @@ import numpy as np
 from cosim.catalog.load import ZERO_CELSIUS, Datasheet
 from cosim.physics.controller import feedback_voltage
 from cosim.physics.errors import CosimError
-from cosim.physics.gimbal_motor import armature_resistance, copper_loss, motor_constants
+from cosim.physics.gimbal_motor import (
+    armature_resistance,
+    copper_loss,
+    motor_constants,
+    reflected_inertia,
+    viscous_friction,
+)
 from cosim.physics.params import MotorParams, Scenario
 from cosim.physics.thermal import steady_winding_temperature, winding_temperature
 from cosim.reference.trajectory import Trajectory
@@ -177,8 +183,8 @@ def torque_contributions(tr: Trajectory, scenario: Scenario) -> tuple[np.ndarray
     J_drive); ``friction`` tau_m - M_ox / N_g (viscous c_f omega_em and the gear's loss); and
     ``disturbance`` M_ox / N_g - inertia (the thrust's hinge moment and the coupling with the body)."""
     motor, N_g, sc = scenario.motor, scenario.N_g, scenario.spacecraft
-    tau_m = tr["tau_em"] + (motor.c_f or 0.0) * tr["omega_em"]
-    inertia = ((motor.J_rotor or 0.0) * N_g ** 2 + sc.I_n2 + sc.M * sc.z_n ** 2) * tr["beta_ddot"] / N_g
+    tau_m = tr["tau_em"] + viscous_friction(motor) * tr["omega_em"]
+    inertia = (reflected_inertia(motor, N_g) + sc.I_n2 + sc.M * sc.z_n ** 2) * tr["beta_ddot"] / N_g
     load = tr["M_ox"] / N_g
     return tau_m, {"inertia": inertia, "friction": tau_m - load, "disturbance": load - inertia}
 
