@@ -255,7 +255,9 @@ class DriveParams:
     thermal network. With ``R_ref`` the motor constants follow the winding temperature T:
     R(T) = R_ref (1 + alpha_R (T - T_ref)), k_t(T) = k_t (1 + alpha_kt (T - T_ref)). With R_ref and
     the four thermal values (``thermal``) the winding and housing temperatures are states of the
-    two-node network of ``cosim.physics.thermal``, both starting at T_start.
+    two-node network of ``cosim.physics.thermal``, both starting at T_start. With T_constants_max
+    (e.g. the winding's allowed temperature) R and k_t follow T only up to it: beyond, the
+    datasheet's coefficients say nothing (a linear k_t(T) reaches 0 at 1 / -alpha_kt above T_ref).
     """
 
     current_limit: float | None = quantity(None, "A", "drive current limit, |I| saturates here (0: no limit)",
@@ -277,6 +279,9 @@ class DriveParams:
                                     absent=DRIVE_ABSENT)
     T_start: float = quantity(T_REFERENCE, "K", "winding and housing temperature at t = 0", "T_start")
     T_ambient: float = quantity(T_REFERENCE, "K", "ambient of the housing", "T_ambient")
+    T_constants_max: float | None = quantity(
+        None, "K", "winding temperature above which R and k_t stay at their values there (0: no such limit)",
+        "T_constants_max", absent=DRIVE_ABSENT)
 
     @property
     def thermal(self) -> bool:
@@ -286,9 +291,9 @@ class DriveParams:
     def validate(self) -> None:
         """Raise ParameterError naming every value out of range: a limit, resistance or thermal value
         not > 0, an efficiency outside (0, 1], a temperature not > 0, a coefficient not finite; then
-        R(T_start) or k_t(T_start) not > 0 (``constant_problems``)."""
+        R or k_t not > 0 at T_start or T_constants_max (``temperature_problems``)."""
         problems = []
-        for name in ("current_limit", "R_ref") + THERMAL_NETWORK:
+        for name in ("current_limit", "R_ref", "T_constants_max") + THERMAL_NETWORK:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 problems.append(f"{name} = {value!r} must be > 0 (or absent)")
@@ -301,9 +306,16 @@ class DriveParams:
         for name in ("alpha_R", "alpha_kt"):
             if not math.isfinite(getattr(self, name)):
                 problems.append(f"{name} = {getattr(self, name)!r} 1/K must be finite")
-        problems = problems or self.constant_problems(self.T_start)
+        problems = problems or self.temperature_problems()
         if problems:
             raise ParameterError("invalid drive parameters: " + "; ".join(problems))
+
+    def temperature_problems(self) -> list[str]:
+        """What makes R or k_t not > 0 at the temperatures they follow first and last: T_start (at
+        most T_constants_max) and T_constants_max (``constant_problems``)."""
+        held = (self.T_start,) if self.T_constants_max is None else (min(self.T_start, self.T_constants_max),
+                                                                     self.T_constants_max)
+        return [problem for T in dict.fromkeys(held) for problem in self.constant_problems(T)]
 
     def constant_problems(self, T: float) -> list[str]:
         """What makes R(T) or k_t(T) not > 0 at winding temperature T [K] (only with R_ref: the

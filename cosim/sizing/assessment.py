@@ -308,11 +308,18 @@ def _current_checks(tr: Trajectory, scenario: Scenario, sheet: Datasheet, condit
     return checks
 
 
+def allowed_winding_temperature(sheet: Datasheet, conditions: Conditions) -> tuple[float | None, str]:
+    """The allowed winding temperature [K] and its basis: the datasheet's, else the input's
+    (``Conditions.T_winding_max``); (None, "") without either."""
+    if sheet.get("T_winding_max") is not None:
+        return sheet.get("T_winding_max"), f"allowed winding temperature {sheet.describe('T_winding_max')}"
+    if conditions.T_winding_max is not None:
+        return conditions.T_winding_max, "allowed winding temperature (input)"
+    return None, ""
+
+
 def _winding_check(sheet: Datasheet, conditions: Conditions, thermal: dict) -> dict:
-    T_max = sheet.get("T_winding_max")
-    basis = f"allowed winding temperature {sheet.describe('T_winding_max')}" if T_max else ""
-    if T_max is None and conditions.T_winding_max is not None:
-        T_max, basis = conditions.T_winding_max, "allowed winding temperature (input)"
+    T_max, basis = allowed_winding_temperature(sheet, conditions)
     missing = list(thermal["missing"]) + ([] if T_max is not None else ["allowed winding temperature"])
     T, T_start = thermal["T_peak"], conditions.T_start
     margin = None if T is None or T_max is None else (T_max - T) / (T_max - T_start if T_max > T_start else T_max)

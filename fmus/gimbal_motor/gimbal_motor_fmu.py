@@ -29,7 +29,7 @@ from cosim.fmi.interfaces import (
 )
 from cosim.fmi.slave import StepDiscarded, TvcSlave
 from cosim.fmi.units import UnitReal
-from cosim.physics.gimbal_motor import drive, reflected_inertia, with_stall_current
+from cosim.physics.gimbal_motor import constants_temperature, drive, reflected_inertia, with_stall_current
 from cosim.physics.params import THERMAL_NETWORK, Scenario
 from cosim.physics.thermal import thermal_step
 
@@ -115,17 +115,17 @@ class GimbalMotor(TvcSlave):
 
     def _drive_problems(self):
         """Efficiencies in (0, 1]; temperatures > 0; the limit, R_ref and thermal values >= 0 (0: none),
-        the thermal values all four or none, and with R_ref; then R and k_t > 0 at T_start."""
+        the thermal values all four or none, and with R_ref; then R and k_t > 0 at T_start and at
+        T_constants_max."""
         problems = self._require(("efficiency_forward", "efficiency_back"), lambda value: 0 < value <= 1, "in (0, 1]")
         problems += self.require_positive("T_ref", "T_start", "T_ambient")
-        problems += self.require_nonnegative("current_limit", "R_ref", *THERMAL_NETWORK)
+        problems += self.require_nonnegative("current_limit", "R_ref", "T_constants_max", *THERMAL_NETWORK)
         given = [name for name in THERMAL_NETWORK if getattr(self, name) > 0]
         if given and (len(given) < len(THERMAL_NETWORK) or not self.R_ref > 0):
             missing = [name for name in ("R_ref", *THERMAL_NETWORK) if not getattr(self, name) > 0]
             problems.append(f"parameters {', '.join(given)} give a thermal network without {', '.join(missing)}: "
                             "give R_ref and all of R_th1, R_th2, tau_w1, tau_w2 > 0, or set them all to 0")
-        return problems or [f"parameters: {problem}"
-                            for problem in drive_from(vars(self)).constant_problems(self.T_start)]
+        return problems or [f"parameters: {problem}" for problem in drive_from(vars(self)).temperature_problems()]
 
     def _outputs_now(self):
         """The drive at the present inputs and winding temperature."""
@@ -141,7 +141,7 @@ class GimbalMotor(TvcSlave):
         if self._drive.thermal:
             T_winding, T_housing = thermal_step(self.T_winding, self._T_housing, self._outputs_now().loss, step_size,
                                                 self._drive)
-            problems = self._drive.constant_problems(T_winding)
+            problems = self._drive.constant_problems(constants_temperature(T_winding, self._drive))
             if problems:
                 raise StepDiscarded(f"the winding would reach T_winding = {T_winding!r} K, where "
                                     + "; ".join(problems) + "; nothing was integrated")

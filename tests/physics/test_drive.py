@@ -109,6 +109,21 @@ def test_hot_winding_reaches_the_current_limit_with_a_weaker_torque():
     assert hot.tau_m == pytest.approx(cold.tau_m * (1 + HOT.alpha_kt * 100.0), rel=1e-12)
 
 
+def test_motor_constants_hold_above_t_constants_max_where_a_linear_k_t_would_turn_around():
+    ferrite = DriveParams(R_ref=armature_resistance(MOTOR), alpha_kt=-0.002)       # k_t(T) = 0 at T_ref + 500 K
+    held = replace(ferrite, T_constants_max=428.15)
+    burnt = ferrite.T_ref + 600.0
+    assert drive(MOTOR.V_max, 0.0, MOTOR, N_G, ferrite, T_winding=burnt).tau_m < 0    # the motor's torque reversed
+    at_limit = drive(MOTOR.V_max, 0.0, MOTOR, N_G, held, T_winding=428.15)
+    assert tuple(drive(MOTOR.V_max, 0.0, MOTOR, N_G, held, T_winding=burnt)) == tuple(at_limit)
+    assert at_limit.tau_m > 0
+    below = drive(MOTOR.V_max, 0.0, MOTOR, N_G, held, T_winding=400.0)
+    assert tuple(below) == tuple(drive(MOTOR.V_max, 0.0, MOTOR, N_G, ferrite, T_winding=400.0))
+    temperatures = np.array([400.0, 428.15, burnt])
+    array = drive(MOTOR.V_max, 0.0, MOTOR, N_G, held, T_winding=temperatures)
+    assert array.tau_m.tolist() == [below.tau_m, at_limit.tau_m, at_limit.tau_m]
+
+
 def test_thermal_rates_integrated_equal_the_exact_two_node_solution():
     d = replace(HOT, T_start=HOT.T_ambient)
     current = 3.0
@@ -170,6 +185,11 @@ def test_current_limit_without_torque_constant_and_bad_drive_values_are_named():
         DriveParams(T_start=0.0).validate()
     with pytest.raises(ParameterError, match=r"k_t\(T\) = k_t .* is not > 0 at T = 400.0 K \(alpha_kt = -0.01"):
         DriveParams(R_ref=0.2, alpha_kt=-0.01, T_start=400.0).validate()
+    with pytest.raises(ParameterError, match=r"k_t\(T\) = k_t .* is not > 0 at T = 500.0 K"):
+        DriveParams(R_ref=0.2, alpha_kt=-0.01, T_start=300.0, T_constants_max=500.0).validate()
+    with pytest.raises(ParameterError, match=r"T_constants_max = -1.0 must be > 0"):
+        DriveParams(T_constants_max=-1.0).validate()
+    DriveParams(R_ref=0.2, alpha_kt=-0.01, T_start=400.0, T_constants_max=350.0).validate()   # held below 0 of k_t
     assert DriveParams(alpha_kt=-0.01, T_start=400.0).constant_problems(400.0) == []     # no temperature model
     assert HOT.constant_problems(HOT.T_ref + 1 / 0.0011 + 1.0) and not HOT.constant_problems(HOT.T_ref + 800.0)
     HOT.validate()

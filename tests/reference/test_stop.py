@@ -24,11 +24,14 @@ TOLERANCE = 1e-7
 
 
 def sizing_run(disturbance: str, burn_time: float):
-    """The 3890 CR at N_g 10 with the sizing drive (60 C start) in the worst direction, 90 deg."""
+    """The 3890 CR at N_g 10 with the sizing drive (60 C start) in the worst direction, 90 deg; R and
+    k_t follow the winding past its allowed temperature (no T_constants_max), so that a hot motor
+    weakens until it cannot hold the hinge moment and the run diverges late in the burn."""
     name = "FAULHABER_3890_CR"
     sheet = load_datasheets()[name]
     motor, _ = completed_motor(load_catalog()[name], sheet)
-    scenario = case_scenario(motor, 10.0, SizingCase(disturbance), 90.0, drive=sizing_drive(motor, sheet, Conditions()))
+    extrapolated = replace(sizing_drive(motor, sheet, Conditions()), T_constants_max=None)
+    scenario = case_scenario(motor, 10.0, SizingCase(disturbance), 90.0, drive=extrapolated)
     return replace(scenario, T_b=burn_time), sheet
 
 

@@ -180,6 +180,10 @@ def test_sizing_drive_takes_the_datasheet_and_the_conditions():
     assert (d.efficiency_forward, d.alpha_kt, d.tau_w2) == (0.94, -0.001, 900.0)
     assert d.T_start == d.T_ambient == HOT_CASE
     assert sizing_drive(MOTOR, SHEET, Conditions(current_limit=30.0)).current_limit == 30.0
+    assert d.T_constants_max == SHEET.get("T_winding_max") == 155.0 + ZERO_CELSIUS   # R, k_t follow it up to there
+    no_limit = replace(SHEET, values={k: v for k, v in SHEET.values.items() if k != "T_winding_max"})
+    assert sizing_drive(MOTOR, no_limit, Conditions()).T_constants_max is None
+    assert sizing_drive(MOTOR, no_limit, Conditions(T_winding_max=400.0)).T_constants_max == 400.0
 
 
 def test_real_run_with_the_sizing_drive_carries_its_winding_temperature():
