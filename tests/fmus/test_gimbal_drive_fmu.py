@@ -99,6 +99,18 @@ def test_fmu_with_the_drive_on_equals_the_physics_step_by_step(fmus):
     assert np.allclose(M_ox[motoring], HOT.efficiency_forward * N_G * tau_em[motoring], rtol=1e-14, atol=0)
 
 
+def test_fmu_holds_r_and_k_t_above_t_constants_max_as_the_physics_does(fmus):
+    held = replace(HOT, T_constants_max=HOT.T_start + 0.05)      # passed within the 40 steps
+    points = inputs(40, seed=3)
+    result = run_motor(fmus["gimbal_motor"], parameter_values(held, DRIVE), points)
+    assert result["error"] is None and result["messages"] == []
+    expected = physics_rows(points, held)
+    for row, want in zip(result["rows"], expected):
+        assert row == pytest.approx(want, rel=1e-12, abs=1e-12)
+    assert result["rows"][-1][-1] > held.T_constants_max
+    assert expected[-1][1:7] != physics_rows(points)[-1][1:7]      # the hold changed the drive
+
+
 def test_rollback_and_serialized_state_carry_the_temperatures(fmus):
     points = inputs(30, seed=11)
     result = run_motor(fmus["gimbal_motor"], parameter_values(HOT, DRIVE), points)

@@ -39,6 +39,11 @@ CASES = {
     "torque constant driven negative by the heating, part-way": (
         [*NETWORK[:3], "gimbal_motor.tau_w1=0.2", "gimbal_motor.tau_w2=900", "gimbal_motor.alpha_kt=-0.05"], 1,
         "discarded: the winding would reach T_winding = "),
+    "negative hold temperature": (["gimbal_motor.T_constants_max=-5"], 1,
+                                  "parameter 'T_constants_max' = -5.0 K: must be >= 0"),
+    "torque constant negative at the hold temperature": (
+        ["gimbal_motor.R_ref=0.23", "gimbal_motor.T_constants_max=500", "gimbal_motor.alpha_kt=-0.01"], 1,
+        "k_t(T) = k_t (1 + alpha_kt (T - T_ref)) is not > 0 at T = 500.0 K"),
     "start temperature not a number": (["gimbal_motor.T_start=nan"], 2, "'T_start' is a Real, not nan"),
     "current limit not a number": (["gimbal_motor.current_limit=abc"], 2, "'current_limit' is a Real, not 'abc'"),
     "thermal time constant infinite": ([*NETWORK[:4], "gimbal_motor.tau_w2=inf"], 2, "'tau_w2' is a Real, not inf"),
@@ -75,6 +80,16 @@ def test_the_drive_switched_on_runs_and_holds_its_current_limit(paper_build, tmp
     T_winding = columns["gimbal_motor.T_winding [K]"]
     assert np.max(np.abs(current)) == pytest.approx(6.0, rel=1e-12) and np.max(np.abs(demand)) > 6.0
     assert T_winding[0] == 330.0 and T_winding[-1] > 330.0                      # the limited current heats it
+
+
+def test_the_heating_that_turns_k_t_negative_runs_on_with_the_constants_held(paper_build, tmp_path):
+    heating = [*NETWORK[:3], "gimbal_motor.tau_w1=0.2", "gimbal_motor.tau_w2=900", "gimbal_motor.alpha_kt=-0.05"]
+    proc = run([*heating, "gimbal_motor.T_constants_max=310"], paper_build, tmp_path)   # k_t = 0 at 318.15 K
+    assert proc.returncode == 0, proc.stderr
+    with (tmp_path / "run.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    T_winding = np.array([float(row[rows[0].index("gimbal_motor.T_winding [K]")]) for row in rows[1:]])
+    assert T_winding[-1] > 318.15                                   # past the zero of the linear k_t
 
 
 def test_there_are_at_least_ten_cases():
