@@ -23,7 +23,7 @@ import math
 from dataclasses import replace
 from typing import NamedTuple
 
-from cosim.physics.elementwise import absolute, clip, minimum, where
+from cosim.physics.elementwise import absolute, clip, where
 from cosim.physics.params import DriveParams, MotorParams, ParameterError
 from cosim.physics.thermal import resistance_at
 
@@ -91,23 +91,16 @@ def gear_factor(tau_em, omega_em, motor: MotorParams, drive_params: DriveParams)
     return where(speed >= band, forward, where(speed <= -band, back, blend))
 
 
-def constants_temperature(T_winding, drive_params: DriveParams):
-    """The winding temperature [K] that R and k_t follow: T_winding [K], held at the drive's
-    T_constants_max above it (None: no hold); array-generic."""
-    T_max = drive_params.T_constants_max
-    return T_winding if T_max is None else minimum(T_winding, T_max)
-
-
 def motor_constants(motor: MotorParams, drive_params: DriveParams, T_winding=None):
     """(k1 [V.s/rad], k2 [N.m/V], k_t [N.m/A] or None, R [Ohm] or None) at winding temperature
     T_winding [K]: the motor line's at T_ref, scaled by k_t(T) / k_t and R(T) / R_ref when the drive
-    has R_ref and T_winding is given (``drive``), T held at T_constants_max (``constants_temperature``);
+    has R_ref and T_winding is given (``drive``), T held at T_constants_max (``DriveParams.constants_temperature``);
     array-generic."""
     d = drive_params
     k1, k2, k_t = motor.k1, motor.k2, motor.k_t
     resistance = armature_resistance(motor) if d.R_ref is None else d.R_ref
     if d.R_ref is not None and T_winding is not None:
-        T = constants_temperature(T_winding, d)
+        T = d.constants_temperature(T_winding)
         kt_factor = torque_constant_factor(T, d)
         resistance = resistance_at(T, d.R_ref, d.alpha_R, d.T_ref)
         k1, k2 = k1 * kt_factor, k2 * kt_factor / (resistance / d.R_ref)

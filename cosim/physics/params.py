@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.physics.elementwise import minimum
 from cosim.physics.errors import CosimError
 
 PAPER_DISTURBANCE_TORQUE = 12.64   # [N.m] Section 4: 4 cm thrust misalignment at 316 N
@@ -310,12 +311,17 @@ class DriveParams:
         if problems:
             raise ParameterError("invalid drive parameters: " + "; ".join(problems))
 
+    def constants_temperature(self, T_winding):
+        """The winding temperature [K] that R and k_t follow: T_winding [K], held at T_constants_max
+        above it (None: no hold); array-generic."""
+        return T_winding if self.T_constants_max is None else minimum(T_winding, self.T_constants_max)
+
     def temperature_problems(self) -> list[str]:
-        """What makes R or k_t not > 0 at the temperatures they follow first and last: T_start (at
-        most T_constants_max) and T_constants_max (``constant_problems``)."""
-        held = (self.T_start,) if self.T_constants_max is None else (min(self.T_start, self.T_constants_max),
-                                                                     self.T_constants_max)
-        return [problem for T in dict.fromkeys(held) for problem in self.constant_problems(T)]
+        """What makes R or k_t not > 0 at the temperatures they follow first and last: at T_start
+        and at T_constants_max (``constants_temperature``, ``constant_problems``)."""
+        held = (self.T_start,) if self.T_constants_max is None else (self.T_start, self.T_constants_max)
+        return [problem for T in dict.fromkeys(map(self.constants_temperature, held))
+                for problem in self.constant_problems(T)]
 
     def constant_problems(self, T: float) -> list[str]:
         """What makes R(T) or k_t(T) not > 0 at winding temperature T [K] (only with R_ref: the

@@ -29,7 +29,7 @@ from cosim.fmi.interfaces import (
 )
 from cosim.fmi.slave import StepDiscarded, TvcSlave
 from cosim.fmi.units import UnitReal
-from cosim.physics.gimbal_motor import constants_temperature, drive, reflected_inertia, with_stall_current
+from cosim.physics.gimbal_motor import drive, reflected_inertia, with_stall_current
 from cosim.physics.params import THERMAL_NETWORK, Scenario
 from cosim.physics.thermal import thermal_step
 
@@ -141,7 +141,7 @@ class GimbalMotor(TvcSlave):
         if self._drive.thermal:
             T_winding, T_housing = thermal_step(self.T_winding, self._T_housing, self._outputs_now().loss, step_size,
                                                 self._drive)
-            problems = self._drive.constant_problems(constants_temperature(T_winding, self._drive))
+            problems = self._drive.constant_problems(self._drive.constants_temperature(T_winding))
             if problems:
                 raise StepDiscarded(f"the winding would reach T_winding = {T_winding!r} K, where "
                                     + "; ".join(problems) + "; nothing was integrated")
