@@ -13,7 +13,8 @@ Not a test: prints measured figures. The method, fixed before any result was loo
    table gives the largest over all runs, and the run. The chosen tolerance is the loosest whose
    largest error is at least ``FACTOR`` times below the issue's 0.1 %.
 2. Speed. The 48 runs of one motor and gear (4 disturbances x 2 corners x 6 directions of
-   ``DIRECTIONS_DEG``): single runs at 1e-10 one after the other, against one ``simulate_batch``
+   ``SPEED_DIRECTIONS_DEG``, the search's 30 deg grid when this was written): single runs at 1e-10
+   one after the other, against one ``simulate_batch``
    at SIZING_RTOL, SIZING_ATOL; wall times, their ratio, and the largest error of those 48.
 
 Changed after its first result (rtol 1e-6: 0.42 on a run that runs away, whose figures also move
@@ -36,12 +37,13 @@ from cosim.catalog.scenarios import CORNERS, DISTURBANCES
 from cosim.reference.batch import SIZING_ATOL, SIZING_RTOL, simulate_batch
 from cosim.reference.monolithic import ATOL, RTOL, simulate_reference
 from cosim.sizing.assessment import DIVERGENCE_DEG, Conditions
-from cosim.sizing.cases import DIRECTIONS_DEG, SizingCase, case_scenario
+from cosim.sizing.cases import SizingCase, case_scenario
 from cosim.sizing.drive import sizing_drive
 
 MOTORS = ("FAULHABER_3890_CR", "FAULHABER_3272_CR", "MAXON")
 GEARS = (5.0, 10.0, 20.0)
 STUDY_DIRECTIONS_DEG = (0.0, 60.0, 120.0)
+SPEED_DIRECTIONS_DEG = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0)
 LIMIT = 1e-3            # the 0.1 % on every Table 3 figure
 FACTOR = 5.0            # the chosen tolerance's largest error is at least this far below LIMIT
 TIMED = ("FAULHABER_3890_CR", 10.0)
@@ -89,7 +91,7 @@ def error_study(candidates: list[float]) -> None:
 
 def speed() -> None:
     motor, N_g = TIMED
-    group = scenarios(motor, N_g, lambda i: DIRECTIONS_DEG)
+    group = scenarios(motor, N_g, lambda i: SPEED_DIRECTIONS_DEG)
     start = time.perf_counter()
     singles = [simulate_reference(s, rtol=RTOL, atol=ATOL, stop_delta_ft=STOP) for s in group]
     single_wall = time.perf_counter() - start

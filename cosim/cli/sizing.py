@@ -133,7 +133,7 @@ def register(subparsers) -> None:
                            "default: every kind")
     size.add_argument("--direction", type=float, metavar="DEG",
                       help="direction of the misalignment in body x-y [deg, 0 = +x]; default: the worst per "
-                           "case, the 0, 30, ..., 150 grid refined to 1 deg")
+                           "case, the 0, 10, ..., 170 grid refined to 1 deg at its local peaks")
     size.add_argument("--corner", choices=CORNERS, nargs="+", metavar="CORNER",
                       help=f"mass properties ({', '.join(CORNERS)}); default: both")
     size.add_argument("--current-limit", type=float, metavar="A",

@@ -20,16 +20,17 @@ from cosim.reference.trajectory import Trajectory
 from cosim.sizing.design import design_gains
 
 GAINS = ("design", "paper")
-#: Directions searched for the worst one [deg, body x-y, 0 = +x_s]. A rotation by 180 deg about
-#: the spin axis maps the vehicle onto itself with the gimbal axis reversed (beta -> -beta, V -> -V),
-#: so direction a + 180 gives the same magnitudes as a (tested), and 0-150 deg covers all.
-DIRECTIONS_DEG = (0.0, 30.0, 60.0, 90.0, 120.0, 150.0)
+#: The grid of the search for the worst direction [deg, body x-y, 0 = +x_s], refined at its local
+#: peaks (``envelope.DirectionSearch``). A rotation by 180 deg about the spin axis maps the vehicle
+#: onto itself with the gimbal axis reversed (beta -> -beta, V -> -V), so direction a + 180 gives the
+#: same magnitudes as a (tested), and 0-170 deg covers all.
+DIRECTIONS_DEG = tuple(float(d) for d in range(0, 180, 10))
 PAPER_BURN_S = Scenario().T_b     # [s] the burn whose propellant is gone at burnout
 
 
 @dataclass(frozen=True)
 class SizingCase:
-    """What a motor is sized for: the misalignment, its direction (None: the worst of
+    """What a motor is sized for: the misalignment, its direction (None: the worst, searched from
     DIRECTIONS_DEG), the mass properties, the burn length [s] (None: the paper's; the thrust stays
     316 N) and the gain design method."""
 

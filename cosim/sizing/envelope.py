@@ -1,11 +1,16 @@
 """The sizing envelope: every disturbance kind at both mass corners per motor and gear, each at its
-worst direction found by a search that refines the 30 deg grid, on dask.distributed.
+worst direction found by a search that refines a 10 deg grid at its local peaks, on dask.distributed.
 
 Direction search (``DirectionSearch``): directions modulo 180 deg (a and a + 180 give the same
-magnitudes, ``cases.DIRECTIONS_DEG``); the grid 0, 30, ..., 150, then per stage of
-``REFINE_STAGES_DEG`` the offsets +-o around the worst so far, to 1 deg. For a severity with one
-peak per 180 deg the worst lies within 15 deg of the worst grid point, within 5 after +-10, +-20,
-within 1.5 after +-3, +-6 and within 0.5 after +-1, +-2. Severity as ``cases.severity``.
+magnitudes, ``cases.DIRECTIONS_DEG``); the grid 0, 10, ..., 170, then a branch per local peak of
+the grid (the MAX_BRANCHES worst), each refined per stage of ``REFINE_STAGES_DEG`` by the offsets +-o
+around its own worst so far, to 1 deg. A peak of the severity lies between the neighbours of its
+grid peak, within 10 deg; for one that is locally symmetric (within 5 deg), the points +-4, +-8
+leave it within 2 deg of the best, and +-1, +-2 find it to the nearest degree. Peaks less than
+20 deg apart can share one grid peak, and only the worse is then refined. The margins are not
+smooth in the direction (their peak over time moves from one moment of the burn to another): the
+couple's has two peaks 30 deg apart, which the single refinement of a 30 deg grid before could
+not both see (docs/sizing.md "Worst direction per case"). Severity as ``cases.severity``.
 
 Motor and gear pairs (``envelope_group``): the searches of all their cases advance stage by stage,
 each stage one ``engines.run_many`` call, so a batched engine integrates them together.
@@ -46,22 +51,28 @@ from cosim.sizing.sweep import (
 #: [s] default of how long the envelope waits for the next task to finish: one task is the 8 cases of
 #: each of its motor and gear pairs, up to 18 directions each, whole burns with the drive simulated.
 ENVELOPE_TIMEOUT = 3600.0
-#: Offsets [deg] tried around the worst direction so far, one tuple per refining stage.
-REFINE_STAGES_DEG = ((10.0, 20.0), (3.0, 6.0), (1.0, 2.0))
+#: Offsets [deg] tried around each branch's worst direction so far, one tuple per refining stage.
+REFINE_STAGES_DEG = ((4.0, 8.0), (1.0, 2.0))
+#: Branches refined at most: the most severe local peaks of the grid.
+MAX_BRANCHES = 3
 HALF_TURN = 180.0   # [deg] the period of the magnitudes in the direction
 
 
 @dataclass
 class DirectionSearch:
-    """The worst direction [deg] of one case: ``grid``, then per stage the offsets +-o around the
-    worst so far (modulo 180 deg). ``pending()`` gives the current stage's directions not yet
-    recorded ([] when done); ``record`` stores one direction's severity (larger = worse)."""
+    """The worst direction [deg] of one case (modulo 180 deg): ``grid``, then one branch per local
+    peak of the grid (a point worse than the one before it and not better than the one after, on the
+    circle; the MAX_BRANCHES worst, or the worst point when the grid is flat), each refined per stage
+    by the offsets +-o around its own worst so far. ``pending()`` gives the current stage's
+    directions not yet recorded ([] when done); ``record`` stores one direction's severity (larger =
+    worse)."""
 
     grid: tuple[float, ...] = DIRECTIONS_DEG
     stages: tuple[tuple[float, ...], ...] = REFINE_STAGES_DEG
     severities: dict[float, tuple] = field(default_factory=dict)
     stage: int = 0
     _open: list[float] | None = None        # the current stage's directions not recorded yet
+    _branches: list[list[float]] = field(default_factory=list)   # per branch the directions it holds
 
     @classmethod
     def for_case(cls, case: SizingCase) -> DirectionSearch:
@@ -79,11 +90,17 @@ class DirectionSearch:
         """The current stage's directions not recorded yet; a stage with none new is skipped."""
         while not self._open and self.stage <= len(self.stages):
             if self.stage == 0:
-                candidates = self.grid
+                candidates = list(self.grid)
             else:
-                worst = self.worst
-                candidates = [(worst + sign * offset) % HALF_TURN
-                              for offset in self.stages[self.stage - 1] for sign in (-1.0, 1.0)]
+                if self.stage == 1:
+                    self._branches = [[peak] for peak in self._grid_peaks()]
+                candidates = []
+                for branch in self._branches:
+                    centre = max(branch, key=self.severities.get)
+                    proposed = [(centre + sign * offset) % HALF_TURN
+                                for offset in self.stages[self.stage - 1] for sign in (-1.0, 1.0)]
+                    branch.extend(proposed)
+                    candidates.extend(proposed)
             self._open = [d for d in dict.fromkeys(candidates) if d not in self.severities]
             self.stage += 1
         return list(self._open or [])
@@ -94,6 +111,12 @@ class DirectionSearch:
         self.severities[direction] = key
         if direction in self._open:
             self._open.remove(direction)
+
+    def _grid_peaks(self) -> list[float]:
+        """The grid's local peaks, the MAX_BRANCHES worst (``DirectionSearch``)."""
+        keys = [self.severities[d] for d in self.grid]
+        peaks = [d for i, d in enumerate(self.grid) if keys[i] > keys[i - 1] and keys[i] >= keys[(i + 1) % len(keys)]]
+        return sorted(peaks, key=self.severities.get, reverse=True)[:MAX_BRANCHES] or [self.worst]
 
 
 def case_label(result: dict) -> str:

@@ -351,7 +351,7 @@ def write_report(runs: list[SizingRun], out_dir: str | Path, motors: dict[str, M
         f"Engine: {settings['engine']}; disturbances: {', '.join(settings['disturbances'])}; mass properties: "
         f"{', '.join(settings['corners'])}; direction: "
         + (f"{direction:g} deg" if direction is not None else
-           "the worst per case, the 0, 30, ..., 150 deg grid refined to 1 deg (modulo 180 deg)")
+           "the worst per case, the 0, 10, ..., 170 deg grid refined to 1 deg at its local peaks (modulo 180 deg)")
         + f"; burn time: {settings['burn_time']} s; gains: {settings['method']} design per motor and gear "
         f"(see docs/sizing.md); drive current limit: "
         + ("the motor's peak current I_peak" if settings.get("current_limit") is None

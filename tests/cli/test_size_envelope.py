@@ -15,6 +15,7 @@ from cosim.catalog.scenarios import CORNERS, DISTURBANCES
 from cosim.cli import main
 from cosim.sizing.assessment import CHECKS
 from cosim.sizing.cases import DIRECTIONS_DEG
+from cosim.sizing.envelope import MAX_BRANCHES
 
 SIZE = ["size", "--motors", "FAULHABER_3890_CR", "--gear", "10", "--burn-time", "2"]
 #: case -> (argv, fragment the one error line must hold)
@@ -108,7 +109,8 @@ def test_the_envelope_is_every_disturbance_at_both_corners_each_at_its_worst_dir
         assert set(FIELDS) <= set(r), set(FIELDS) - set(r)
         assert set(r["margins"]) == set(CHECKS) and r["motor"] == "FAULHABER_3890_CR" and r["gear_ratio"] == 10
         search = {s["direction_deg"]: s for s in r["direction_search"]}
-        assert set(DIRECTIONS_DEG) <= set(search) and 6 < len(search) <= 18
+        assert set(DIRECTIONS_DEG) <= set(search)
+        assert len(DIRECTIONS_DEG) < len(search) <= len(DIRECTIONS_DEG) + 8 * MAX_BRANCHES
         assert all(0 <= d < 180 and d == round(d) for d in search)
         assert r["direction_deg"] in search and r["burn_time_s"] == 2.0
         worst = search[r["direction_deg"]]

@@ -9,7 +9,7 @@ from cosim.catalog.load import load_datasheets, load_motor
 from cosim.catalog.scenarios import CORNERS, DISTURBANCES
 from cosim.sizing import envelope as envelope_module
 from cosim.sizing.cases import DIRECTIONS_DEG, SizingCase, severity
-from cosim.sizing.envelope import DirectionSearch, envelope, envelope_cases, governing_check
+from cosim.sizing.envelope import MAX_BRANCHES, DirectionSearch, envelope, envelope_cases, governing_check
 
 PAPER = load_motor("FAULHABER_3890_CR")
 SHEET = load_datasheets()["FAULHABER_3890_CR"]
@@ -35,15 +35,45 @@ def test_the_search_finds_a_known_worst_direction_to_1_deg(peak):
     search = DirectionSearch()
     stages = searched(search, smooth(peak))
     assert search.worst == peak
-    assert stages[0] == list(DIRECTIONS_DEG) and len(stages) == 4
+    assert stages[0] == list(DIRECTIONS_DEG) and len(stages) == 3
     assert all(0.0 <= d < 180.0 and d == round(d) for d in search.severities)
-    assert len(search.severities) == sum(map(len, stages)) <= 18          # no direction evaluated twice
+    assert len(search.severities) == sum(map(len, stages)) <= 18 + 8      # one branch; no direction twice
 
 
 def test_the_search_finds_a_worst_between_whole_degrees_to_the_nearest_degree():
     search = DirectionSearch()
     searched(search, smooth(57.4))
     assert search.worst == 57.0
+
+
+def bump(centre_deg: float, width_deg: float, height: float):
+    """A severity peak of ``height`` at ``centre_deg`` (modulo 180 deg), ``width_deg`` wide."""
+    def key(a):
+        distance = (a - centre_deg + 90.0) % 180.0 - 90.0
+        return height * math.exp(-(distance / width_deg) ** 2)
+    return key
+
+
+def test_the_worse_of_two_peaks_30_deg_apart_is_found_where_the_grid_sees_the_other():
+    """The couple's margin measured: a narrow peak at 84 deg worse than a broad one at 114 deg, whose
+    grid point (110) is the grid's worst. Refining only around the grid's worst would end at 114."""
+    narrow, broad = bump(84.0, 6.0, 1.0), bump(114.0, 20.0, 0.97)
+    search = DirectionSearch()
+    searched(search, lambda a: (False, max(narrow(a), broad(a))))
+    assert max(DIRECTIONS_DEG, key=search.severities.get) == 110.0
+    assert search.worst == 84.0 and 114.0 in search.severities
+
+
+def test_at_most_max_branches_peaks_are_refined():
+    """Five equal peaks per half turn (every 36 deg): the grid has five local peaks, MAX_BRANCHES are refined."""
+    stages = searched(DirectionSearch(), lambda a: (False, math.cos(math.radians(5.0 * (a - 3.0))) ** 2))
+    assert len(stages[1]) == 4 * MAX_BRANCHES and len(stages[2]) <= 4 * MAX_BRANCHES
+
+
+def test_a_flat_grid_is_refined_around_its_first_point():
+    """Every grid direction fails alike (no local peak): one branch, around the first."""
+    stages = searched(DirectionSearch(), lambda a: (True, 1.0))
+    assert stages[1] == [176.0, 4.0, 172.0, 8.0]
 
 
 def test_a_failing_direction_is_worse_than_any_margin():
@@ -76,7 +106,7 @@ def test_envelope_cases_are_every_disturbance_at_both_corners():
 
 
 def test_one_run_many_per_stage_for_all_cases_and_the_worst_kept(monkeypatch):
-    """Two cases of the paper's motor at N_g = 10 on a 1 s burn: four stages, each ONE run_many call
+    """Two cases of the paper's motor at N_g = 10 on a 1 s burn: three stages, each ONE run_many call
     holding both cases' directions; each case's direction is the worst of those it evaluated."""
     calls = []
     real = envelope_module.run_many
@@ -89,7 +119,7 @@ def test_one_run_many_per_stage_for_all_cases_and_the_worst_kept(monkeypatch):
     cases = [SizingCase("couple", corner="ignition", burn_time=1.0),
              SizingCase("thrust-point", corner="burnout", burn_time=1.0)]
     runs = envelope(PAPER, 10.0, cases, SHEET)
-    assert len(calls) == 4 and calls[0] == 2 * len(DIRECTIONS_DEG) and sum(calls) <= 2 * 18
+    assert len(calls) == 3 and calls[0] == 2 * len(DIRECTIONS_DEG) and sum(calls) <= 2 * (18 + 8 * MAX_BRANCHES)
     assert sum(len(r.result["direction_search"]) for r in runs) == sum(calls)
     for run, case in zip(runs, cases):
         r = run.result
@@ -164,7 +194,7 @@ def test_pairs_of_one_group_share_each_stage_and_give_the_rows_of_their_own_enve
 
     monkeypatch.setattr(envelope_module, "run_many", counted)
     grouped = [runs[0].result for runs in envelope_group([(PAPER, 10.0, SHEET), (PAPER, 20.0, SHEET)], cases)]
-    assert len(calls) == 4 and calls[0] == 2 * len(DIRECTIONS_DEG)
+    assert len(calls) == 3 and calls[0] == 2 * len(DIRECTIONS_DEG)
     for mine, theirs in zip(grouped, alone):
         assert (mine["gear_ratio"], mine["direction_deg"], mine["verdict"]) == \
             (theirs["gear_ratio"], theirs["direction_deg"], theirs["verdict"])
