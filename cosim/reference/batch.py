@@ -138,6 +138,9 @@ def _integrate(scenarios: list[Scenario], rtol: float, atol: float,
             kept = t_eval < stopped_at
             t = np.append(t_eval[kept], stopped_at)
             states = np.column_stack([states[:, kept], solution.stop_states[:, b]])
+        if invalid := loop.constants_failure(t, states):
+            results.append(ReferenceIntegrationError(invalid))
+            continue
         tr = loop.trajectory(t, states, states[-2], states[-1])
         tr.stopped_at = float(stopped_at) if np.isfinite(stopped_at) else None
         results.append(tr)

@@ -133,6 +133,22 @@ class ClosedLoop:
             rates = [np.concatenate([spacecraft.stack_rows(part, x.shape[1:]) for part in rates])]
         return LoopPoint(rates[0], y, V_command, drive, (tau_rx, tau_ry), tau_d, T_winding)
 
+    def constants_failure(self, t: np.ndarray, states: np.ndarray) -> str | None:
+        """Where the winding temperature of the samples ``states`` (n, len(t)) at ``t`` [s] first makes
+        R or k_t not > 0 (a temperature model without a hold, T_constants_max, below their zero: the
+        motor's torque would turn around), as a message; None where both stay positive."""
+        d = self.scenario.drive
+        if not self.thermal:
+            return None
+        T = d.constants_temperature(states[self.T_start])
+        lost = ~((thermal.resistance_at(T, 1.0, d.alpha_R, d.T_ref) > 0)
+                 & (gimbal_motor.torque_constant_factor(T, d) > 0))
+        if not lost.any():
+            return None
+        first = int(np.argmax(lost))
+        return (f"the winding reaches {T[first]:.6g} K at t = {t[first]:.6g} s, where "
+                f"{'; '.join(d.constant_problems(float(T[first])))}: hold R and k_t below it (T_constants_max)")
+
     def trajectory(self, t: np.ndarray, states: np.ndarray, dv_x: np.ndarray, dv_y: np.ndarray) -> Trajectory:
         """The run's signals (SIGNALS) at the samples ``t`` [s] of its ``states`` (n, len(t)), with the
         sideways Delta-v dv_x, dv_y [m/s] there; evaluated in one vectorized call."""
@@ -161,7 +177,9 @@ def simulate_reference(scenario: Scenario, t_eval: np.ndarray | None = None, rto
 
     ``stop_delta_ft`` [rad]: end the run where the thrust deviation delta_FT first exceeds it (a
     lost vehicle, whose rest of the burn says nothing more): the samples before and that point
-    (an event of the solver), ``Trajectory.stopped_at``; None: to T_b.
+    (an event of the solver), ``Trajectory.stopped_at``; None: to T_b. A run whose winding makes R or
+    k_t not > 0 (``ClosedLoop.constants_failure``) raises ReferenceIntegrationError naming where, as
+    the gimbal motor FMU refuses such a step.
 
     With ``armature`` the drive is that L-R armature motor (the C vendor motor's equations) in
     place of the scenario's motor; its electrical time constant L/R (0.4 ms) is stiff, so the
@@ -182,6 +200,8 @@ def simulate_reference(scenario: Scenario, t_eval: np.ndarray | None = None, rto
     if events and sol.status == 1:              # stopped by the event: its point is the last sample
         stopped_at = float(sol.t_events[0][0])
         t, states = np.append(t, stopped_at), np.column_stack([states, sol.y_events[0][0]])
+    if invalid := loop.constants_failure(t, states):
+        raise ReferenceIntegrationError(invalid)
     dv_x, dv_y = sideways_delta_v(sol.sol, t, loop.sc, 1)
     tr = loop.trajectory(t, states, dv_x[:, 0], dv_y[:, 0])
     tr.stopped_at = stopped_at

@@ -4,6 +4,7 @@ alone and in a batch, and a run that never crosses it is the run to the end of t
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -14,7 +15,7 @@ from cosim.catalog.load import completed_motor, load_catalog, load_datasheets
 from cosim.reference import lockstep
 from cosim.reference.batch import _continued_alone, simulate_batch
 from cosim.reference.lockstep import STOP_RESOLUTION
-from cosim.reference.monolithic import ClosedLoop, default_samples, simulate_reference
+from cosim.reference.monolithic import ClosedLoop, ReferenceIntegrationError, default_samples, simulate_reference
 from cosim.sizing.assessment import DIVERGENCE_DEG, Conditions, assess
 from cosim.sizing.cases import SizingCase, case_scenario
 from cosim.sizing.drive import sizing_drive
@@ -96,3 +97,19 @@ def test_a_run_handed_back_just_before_its_crossing_ends_there_without_a_sample_
     assert _continued_alone(loop, solution, 0, t_eval, TOLERANCE, TOLERANCE, STOP) is None
     assert solution.stopped_at[0] == pytest.approx(alone.stopped_at, abs=1e-4)
     assert np.isnan(solution.states[:, 0, t_eval > handed_at]).all()
+
+
+def test_a_winding_past_the_zero_of_k_t_without_a_hold_is_refused_alone_and_in_a_batch():
+    """k_t = 0 at 400 K (alpha_kt = -1 / (400 K - T_ref)) and no hold: the thrust point heats the
+    winding through it, where the motor's torque would turn around. The reference refuses the run,
+    naming where, alone and in a batch (as the gimbal motor FMU refuses the step); held below
+    400 K, the same run goes on to the end of its burn."""
+    scenario, _ = sizing_run("thrust-point", 10.0)
+    no_hold = replace(scenario, drive=replace(scenario.drive, alpha_kt=-1.0 / (400.0 - scenario.drive.T_ref)))
+    held = replace(no_hold, drive=replace(no_hold.drive, T_constants_max=390.0))
+    refused = r"the winding reaches 4\d\d(\.\d+)? K at t = \d+(\.\d+)? s, where k_t\(T\) = k_t .* is not > 0"
+    with pytest.raises(ReferenceIntegrationError, match=refused):
+        simulate_reference(no_hold, rtol=TOLERANCE, atol=TOLERANCE)
+    refused_run, held_run = simulate_batch([no_hold, held], rtol=TOLERANCE, atol=TOLERANCE)
+    assert isinstance(refused_run, ReferenceIntegrationError) and re.search(refused, str(refused_run))
+    assert held_run.t[-1] == held.T_b and np.nanmax(held_run["T_winding"]) > 400.0
