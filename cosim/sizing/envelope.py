@@ -5,8 +5,8 @@ Direction search (``DirectionSearch``): directions modulo 180 deg (a and a + 180
 magnitudes, ``cases.DIRECTIONS_DEG``); the grid 0, 10, ..., 170, then a branch per local peak of
 the grid (the MAX_BRANCHES worst), each refined per stage of ``REFINE_STAGES_DEG`` by the offsets +-o
 around its own worst so far, to 1 deg. A peak of the severity lies between the neighbours of its
-grid peak, within 10 deg; for one that is locally symmetric (within 5 deg), the points +-4, +-8
-leave it within 2 deg of the best, and +-1, +-2 find it to the nearest degree. Peaks less than
+grid peak, within 10 deg of it; one that is symmetric about its top lies within 5 deg, the points
++-4, +-8 leave it within 2 deg of the best, and +-1, +-2 find it to the nearest degree. Peaks less than
 20 deg apart can share one grid peak, and only the worse is then refined. The margins are not
 smooth in the direction (their peak over time moves from one moment of the burn to another): the
 couple's has two peaks 30 deg apart, which the single refinement of a 30 deg grid before could
@@ -49,7 +49,7 @@ from cosim.sizing.sweep import (
 )
 
 #: [s] default of how long the envelope waits for the next task to finish: one task is the 8 cases of
-#: each of its motor and gear pairs, up to 18 directions each, whole burns with the drive simulated.
+#: each of its motor and gear pairs, up to 18 + 8 MAX_BRANCHES directions each, whole burns with the drive simulated.
 ENVELOPE_TIMEOUT = 3600.0
 #: Offsets [deg] tried around each branch's worst direction so far, one tuple per refining stage.
 REFINE_STAGES_DEG = ((4.0, 8.0), (1.0, 2.0))
