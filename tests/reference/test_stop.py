@@ -1,5 +1,6 @@
 """A run asked to stop on a lost vehicle (``stop_delta_ft``) ends where delta_FT crosses the limit,
-alone and in a batch, and a run that never crosses it is the run to the end of the burn."""
+alone and in a batch, and a run that never crosses it is the run to the end of the burn; a run
+whose winding turns k_t around (no hold) is refused, naming where."""
 
 from __future__ import annotations
 
