@@ -63,7 +63,7 @@ def motor_torque(V, omega_em, motor: MotorParams):
 
 def viscous_friction(motor: MotorParams) -> float:
     """Viscous friction coefficient c_f [N.m.s/rad], 0 when unknown."""
-    return 0.0 if motor.c_f is None else motor.c_f
+    return motor.physical("c_f")
 
 
 def torque_constant_factor(T, drive_params: DriveParams):
@@ -156,7 +156,7 @@ def with_stall_current(motor: MotorParams) -> MotorParams:
 
 def reflected_inertia(motor: MotorParams, N_g: float) -> float:
     """Rotor inertia seen on the gimbal axis, J_em N_g^2 [kg.m2] (0 when unknown)."""
-    return (0.0 if motor.J_rotor is None else motor.J_rotor) * N_g ** 2
+    return motor.physical("J_rotor") * N_g ** 2
 
 
 def armature_resistance(motor: MotorParams) -> float | None:

@@ -210,6 +210,11 @@ class MotorParams:
     #: The optional values the equations read as 0 when None (and that may be 0)
     ZERO_IF_NONE = ("J_rotor", "c_f")
 
+    def physical(self, name: str):
+        """Field ``name`` as the equations read it: 0.0 for a None of ZERO_IF_NONE, else its value."""
+        value = getattr(self, name)
+        return 0.0 if value is None and name in self.ZERO_IF_NONE else value
+
     @property
     def k1(self) -> float:
         """Back-EMF constant V_max / omega_max [V.s/rad] (Eq 4)."""

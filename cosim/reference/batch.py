@@ -192,9 +192,9 @@ def _layout(value):
 
 
 def _physical(value, f):
-    """Field ``f`` of dataclass ``value`` as the equations read it (None as 0 where ``ZERO_IF_NONE``)."""
-    given = getattr(value, f.name)
-    return 0.0 if given is None and f.name in getattr(value, "ZERO_IF_NONE", ()) else given
+    """Field ``f`` of dataclass ``value`` as the equations read it (``MotorParams.physical``, where it has one)."""
+    read = getattr(value, "physical", None)
+    return getattr(value, f.name) if read is None else read(f.name)
 
 
 def _stacked(values: list):
