@@ -141,13 +141,11 @@ class ClosedLoop:
         if not self.thermal:
             return None
         T = d.constants_temperature(states[self.T_start])
-        lost = ~((thermal.resistance_at(T, 1.0, d.alpha_R, d.T_ref) > 0)
-                 & (gimbal_motor.torque_constant_factor(T, d) > 0))
-        if not lost.any():
-            return None
-        first = int(np.argmax(lost))
+        if not (d.constant_problems(float(T.min())) or d.constant_problems(float(T.max()))):
+            return None                     # R(T), k_t(T) are linear in T: positive between the extremes too
+        first, problems = next((k, p) for k, T_k in enumerate(T) if (p := d.constant_problems(float(T_k))))
         return (f"the winding reaches {T[first]:.6g} K at t = {t[first]:.6g} s, where "
-                f"{'; '.join(d.constant_problems(float(T[first])))}: hold R and k_t below it (T_constants_max)")
+                f"{'; '.join(problems)}: hold R and k_t below it (T_constants_max)")
 
     def trajectory(self, t: np.ndarray, states: np.ndarray, dv_x: np.ndarray, dv_y: np.ndarray) -> Trajectory:
         """The run's signals (SIGNALS) at the samples ``t`` [s] of its ``states`` (n, len(t)), with the
